@@ -1,0 +1,19 @@
+"""Classical planners. ``shortest_path`` is the reference (physical limit) for every map."""
+
+from usv_torchrl.planning.shortest_path import (
+    CLEARANCE_TOL,
+    NoPathError,
+    free_water,
+    obstacle_geometries,
+    path_exists,
+    shortest_path,
+)
+
+__all__ = [
+    "CLEARANCE_TOL",
+    "NoPathError",
+    "free_water",
+    "obstacle_geometries",
+    "path_exists",
+    "shortest_path",
+]

@@ -1,0 +1,97 @@
+"""Second-order USV kinematics (Hua et al. 2024, Eq. 3), batched over boats.
+
+State: position (x, y), heading psi, forward speed v, angular velocity omega. The action sets the
+two accelerations, the model integrates them with every limit of the paper applied:
+
+- ``action[:, 0]`` (steering) in [-1, 1] -> angular acceleration ``a_omega = action * max_angular_acceleration``.
+  It stands in for the paper's rudder angle: on a displacement hull the rudder angle sets the
+  yaw moment, i.e. the angular acceleration, not the heading itself.
+- ``action[:, 1]`` (propulsion) in [-1, 1] -> forward acceleration ``a_v = action * max_acceleration``
+  (negative brakes). It stands in for the paper's speed command through the throttle.
+
+Integration over one step ``dt`` (semi-implicit: velocities first, then the pose):
+
+    v'      = clip(v + a_v dt, min_speed, max_speed)
+    omega'  = clip(omega + a_omega dt, -max_angular_velocity, max_angular_velocity)
+    dpsi    = clip(omega' dt, -max_heading_change, max_heading_change)
+    psi'    = wrap(psi + dpsi)
+    (x, y)' = (x, y) + chord * (cos, sin)(psi + dpsi / 2),  chord = v' dt sinc(dpsi / 2)
+
+The position update is the exact arc of a constant turn rate over the step (its chord), so a
+boat at full speed advances 1 m straight and 0.995 m while turning at 20 deg/step. The bounded
+angular velocity and heading change are what keep the boat from turning on the spot.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+
+
+@dataclass(frozen=True)
+class KinematicLimits:
+    """The paper's limits (Section 3.1); every one is a config value of the environment."""
+
+    dt: float = 1.0
+    min_speed: float = 0.0
+    max_speed: float = 1.0
+    max_acceleration: float = 0.8
+    max_angular_acceleration_deg: float = 20.0
+    max_angular_velocity_deg: float = 20.0
+    max_heading_change_deg: float = 30.0
+
+    def __post_init__(self) -> None:
+        for name in ("dt", "max_speed", "max_acceleration", "max_angular_acceleration_deg",
+                     "max_angular_velocity_deg", "max_heading_change_deg"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"kinematics.{name} must be a positive finite number, got {value!r}")
+        if not (0.0 <= self.min_speed < self.max_speed):
+            raise ValueError(
+                f"kinematics.min_speed must lie in [0, max_speed), got {self.min_speed!r} (max_speed={self.max_speed!r})"
+            )
+
+    @property
+    def max_angular_acceleration(self) -> float:
+        return math.radians(self.max_angular_acceleration_deg)
+
+    @property
+    def max_angular_velocity(self) -> float:
+        return math.radians(self.max_angular_velocity_deg)
+
+    @property
+    def max_heading_change(self) -> float:
+        return math.radians(self.max_heading_change_deg)
+
+
+def wrap_angle(angle: torch.Tensor) -> torch.Tensor:
+    """Wrap to [-pi, pi)."""
+    return torch.remainder(angle + math.pi, 2 * math.pi) - math.pi
+
+
+def integrate(
+    limits: KinematicLimits,
+    action: torch.Tensor,
+    position: torch.Tensor,
+    heading: torch.Tensor,
+    speed: torch.Tensor,
+    angular_velocity: torch.Tensor,
+):
+    """One step for every boat. Shapes: action [N, 2], position [N, 2], the rest [N].
+
+    Returns ``(position, heading, speed, angular_velocity, heading_change, forward_distance)``.
+    """
+    action = action.clamp(-1.0, 1.0)
+    dt = limits.dt
+    speed = (speed + action[:, 1] * (limits.max_acceleration * dt)).clamp(limits.min_speed, limits.max_speed)
+    w = limits.max_angular_velocity
+    angular_velocity = (angular_velocity + action[:, 0] * (limits.max_angular_acceleration * dt)).clamp(-w, w)
+    heading_change = (angular_velocity * dt).clamp(-limits.max_heading_change, limits.max_heading_change)
+    half = 0.5 * heading_change
+    forward_distance = speed * dt * torch.sinc(half / math.pi)  # torch.sinc(x) = sin(pi x) / (pi x)
+    mid = heading + half
+    position = position + forward_distance.unsqueeze(-1) * torch.stack((mid.cos(), mid.sin()), dim=-1)
+    heading = wrap_angle(heading + heading_change)
+    return position, heading, speed, angular_velocity, heading_change, forward_distance

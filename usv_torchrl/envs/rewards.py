@@ -1,0 +1,100 @@
+"""Reward functions: the paper's continuous reward, its literal form, and the sparse baseline.
+
+Each function returns the named terms (``REWARD_TERMS``) as ``[N]`` tensors; the reward is their
+sum. All three share one signature so the environment picks one by name.
+
+``paper_literal`` is Table 1 / Eq. 9 of Hua et al. (2024) as printed:
+
+    +10 at the goal, -5 on a hit, 10 exp(-d), -1 within the near-obstacle threshold, 5 cos(theta)
+
+Taken literally it pays more for stalling than for arriving: a boat standing still, pointed at
+the goal, earns 5 per step (1000 over 200 steps) against about 160 for driving straight there,
+and DDPG learns to stall. ``paper`` (the default) keeps every term of the paper and its weights
+but makes the two dense terms impossible to farm:
+
+- heading: ``5 cos(theta) * v / v_max``. Since the distance to the goal changes at
+  ``dd/dt = -v cos(theta)``, summed over an episode this is (up to discretisation) 5 x the
+  distance gained: it pays for progress, not for pointing.
+- distance: the potential difference ``gamma * Phi(s') - Phi(s)`` with the paper's
+  ``Phi = 10 exp(-d)``: potential-based shaping (Ng et al., 1999) that keeps the optimal policy
+  and pays nothing for staying put.
+- step cost: a small ``-0.1`` per step, so that time spent is never free.
+
+``sparse`` is the paper's Eq. 4 baseline: -2 on a hit, +5 on arrival, 0 otherwise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+REWARD_TERMS = ("goal", "collision", "distance", "near_obstacle", "heading", "step_cost")
+REWARDS = ("paper", "paper_literal", "sparse")
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Weights of the reward terms (the paper's values by default)."""
+
+    kind: str = "paper"
+    goal_reward: float = 10.0
+    collision_penalty: float = -5.0
+    distance_weight: float = 10.0
+    near_obstacle_penalty: float = -1.0
+    near_obstacle_threshold: float = 1.0 / 6.0
+    heading_weight: float = 5.0
+    step_cost: float = -0.1
+    shaping_gamma: float = 0.99
+    sparse_goal_reward: float = 5.0
+    sparse_collision_penalty: float = -2.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in REWARDS:
+            raise ValueError(f"reward must be one of {REWARDS}, got {self.kind!r}")
+        if not 0.0 < self.shaping_gamma <= 1.0:
+            raise ValueError(f"shaping_gamma must lie in (0, 1], got {self.shaping_gamma!r}")
+        if self.near_obstacle_threshold < 0:
+            raise ValueError(f"near_obstacle_threshold must be >= 0, got {self.near_obstacle_threshold!r}")
+
+
+def reward_terms(
+    cfg: RewardConfig,
+    *,
+    reached: torch.Tensor,
+    hit: torch.Tensor,
+    goal_distance_before: torch.Tensor,
+    goal_distance: torch.Tensor,
+    cos_goal_bearing: torch.Tensor,
+    speed_fraction: torch.Tensor,
+    min_clearance: torch.Tensor,
+) -> dict[str, torch.Tensor]:
+    """The named reward terms for one step of every boat (all inputs and outputs ``[N]``)."""
+    zero = torch.zeros_like(goal_distance)
+    reached_f, hit_f = reached.to(zero.dtype), hit.to(zero.dtype)
+    if cfg.kind == "sparse":
+        return {
+            "goal": cfg.sparse_goal_reward * reached_f,
+            "collision": cfg.sparse_collision_penalty * hit_f,
+            "distance": zero,
+            "near_obstacle": zero,
+            "heading": zero,
+            "step_cost": zero,
+        }
+    near = (min_clearance < cfg.near_obstacle_threshold).to(zero.dtype)
+    terms = {
+        "goal": cfg.goal_reward * reached_f,
+        "collision": cfg.collision_penalty * hit_f,
+        "near_obstacle": cfg.near_obstacle_penalty * near,
+    }
+    if cfg.kind == "paper_literal":
+        terms["distance"] = cfg.distance_weight * torch.exp(-goal_distance)
+        terms["heading"] = cfg.heading_weight * cos_goal_bearing
+        terms["step_cost"] = zero
+    else:  # paper
+        phi_before = cfg.distance_weight * torch.exp(-goal_distance_before)
+        phi_after = cfg.distance_weight * torch.exp(-goal_distance)
+        terms["distance"] = cfg.shaping_gamma * phi_after - phi_before
+        terms["heading"] = cfg.heading_weight * cos_goal_bearing * speed_fraction
+        terms["step_cost"] = torch.full_like(zero, cfg.step_cost)
+    return {k: terms[k] for k in REWARD_TERMS}

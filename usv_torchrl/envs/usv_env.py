@@ -1,0 +1,472 @@
+"""``USVEnv``: the paper's USV simulator as a batched TorchRL ``EnvBase``.
+
+One instance steps ``N`` boats at once with plain batched torch: no Python loop over boats,
+obstacles or sub-steps. Each boat has its own start and goal (so one batch can hold boats going
+start -> goal and goal -> start, as the bidirectional search needs) and, optionally, its own map.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from typing import Any, Sequence
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from usv_torchrl.envs.geometry import ObstacleTensors, point_segment_distance
+from usv_torchrl.envs.kinematics import KinematicLimits, integrate, wrap_angle
+from usv_torchrl.envs.rewards import REWARD_TERMS, RewardConfig, reward_terms
+from usv_torchrl.scenario import Scenario
+
+DIRECTIONS = ("forward", "backward", "both")
+MAP_SAMPLING = ("fixed", "per_reset")
+
+#: Observation layout (before the obstacle block); each obstacle adds 4 features.
+OBSERVATION_FIELDS = (
+    "speed / max_speed",
+    "angular_velocity / max_angular_velocity",
+    "goal_offset_body_x / obs_scale",
+    "goal_offset_body_y / obs_scale",
+    "goal_distance / obs_scale",
+    "cos(goal_bearing - heading)",
+    "sin(goal_bearing - heading)",
+    "left_edge_offset_body_x / obs_scale",
+    "left_edge_offset_body_y / obs_scale",
+    "right_edge_offset_body_x / obs_scale",
+    "right_edge_offset_body_y / obs_scale",
+    "bottom_edge_offset_body_x / obs_scale",
+    "bottom_edge_offset_body_y / obs_scale",
+    "top_edge_offset_body_x / obs_scale",
+    "top_edge_offset_body_y / obs_scale",
+)
+OBSTACLE_FIELDS = ("offset_body_x / obs_scale", "offset_body_y / obs_scale", "clearance / obs_scale", "valid")
+
+
+@dataclass
+class USVEnvConfig:
+    """Every option of ``USVEnv`` (pass them as keyword arguments).
+
+    Kinematics (see ``usv_torchrl.envs.kinematics``): ``dt``, ``min_speed``, ``max_speed``,
+    ``max_acceleration``, ``max_angular_acceleration_deg``, ``max_angular_velocity_deg``,
+    ``max_heading_change_deg``.
+    Reward (see ``usv_torchrl.envs.rewards``): ``reward`` in ``paper`` / ``paper_literal`` /
+    ``sparse`` and the term weights.
+    """
+
+    # kinematics
+    dt: float = 1.0
+    min_speed: float = 0.0
+    max_speed: float = 1.0
+    max_acceleration: float = 0.8
+    max_angular_acceleration_deg: float = 20.0
+    max_angular_velocity_deg: float = 20.0
+    max_heading_change_deg: float = 30.0
+    # reward
+    reward: str = "paper"
+    goal_reward: float = 10.0
+    collision_penalty: float = -5.0
+    distance_weight: float = 10.0
+    near_obstacle_penalty: float = -1.0
+    near_obstacle_threshold: float = 1.0 / 6.0
+    heading_weight: float = 5.0
+    step_cost: float = -0.1
+    shaping_gamma: float = 0.99
+    sparse_goal_reward: float = 5.0
+    sparse_collision_penalty: float = -2.0
+    # episode
+    max_steps: int = 200
+    direction: str = "forward"
+    initial_heading: Any = "goal"  # "goal", a world angle in degrees, or a [lo, hi] range in degrees
+    initial_heading_noise_deg: float = 0.0  # uniform +- noise added to the initial heading
+    map_sampling: str = "fixed"
+    # observation ("dynamic region restriction")
+    k_nearest: int | None = 5  # None or "all": every obstacle of the map
+    sensor_range: float = math.inf  # obstacles farther than this are reported as absent
+    obs_scale: float = 10.0
+    padding_clearance: float = 30.0  # clearance reported for an absent obstacle slot
+
+    def __post_init__(self) -> None:
+        if self.k_nearest == "all":
+            self.k_nearest = None
+        if self.k_nearest is not None and (not isinstance(self.k_nearest, int) or isinstance(self.k_nearest, bool) or self.k_nearest < 0):
+            raise ValueError(f"k_nearest must be a non-negative int or None/'all', got {self.k_nearest!r}")
+        if self.direction not in DIRECTIONS:
+            raise ValueError(f"direction must be one of {DIRECTIONS}, got {self.direction!r}")
+        if self.map_sampling not in MAP_SAMPLING:
+            raise ValueError(f"map_sampling must be one of {MAP_SAMPLING}, got {self.map_sampling!r}")
+        if not isinstance(self.max_steps, int) or self.max_steps < 1:
+            raise ValueError(f"max_steps must be a positive int, got {self.max_steps!r}")
+        for name in ("obs_scale", "padding_clearance", "sensor_range"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
+        ih = self.initial_heading
+        if isinstance(ih, str):
+            if ih != "goal":
+                raise ValueError(f"initial_heading must be 'goal', an angle or [lo, hi], got {ih!r}")
+        elif isinstance(ih, (int, float)):
+            if not math.isfinite(ih):
+                raise ValueError(f"initial_heading must be finite, got {ih!r}")
+        else:
+            ih = list(ih)
+            if len(ih) != 2 or not all(isinstance(x, (int, float)) and math.isfinite(x) for x in ih) or ih[0] > ih[1]:
+                raise ValueError(f"initial_heading range must be [lo, hi] with lo <= hi, got {self.initial_heading!r}")
+            self.initial_heading = ih
+        self.kinematics  # validate
+        self.reward_config
+
+    @property
+    def kinematics(self) -> KinematicLimits:
+        return KinematicLimits(**{f.name: getattr(self, f.name) for f in fields(KinematicLimits)})
+
+    @property
+    def reward_config(self) -> RewardConfig:
+        kw = {f.name: getattr(self, f.name) for f in fields(RewardConfig) if f.name != "kind"}
+        return RewardConfig(kind=self.reward, **kw)
+
+
+def _body_frame(vec: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor) -> torch.Tensor:
+    """Rotate world vectors ``[N, ..., 2]`` into the boat frame (x forward, y to port)."""
+    while cos.dim() < vec.dim() - 1:
+        cos, sin = cos.unsqueeze(-1), sin.unsqueeze(-1)
+    x, y = vec[..., 0], vec[..., 1]
+    return torch.stack((cos * x + sin * y, -sin * x + cos * y), dim=-1)
+
+
+class USVEnv(EnvBase):
+    """Batched USV path-planning environment (Hua et al. 2024).
+
+    Args:
+        scenario: a ``Scenario``, or a list of them. With ``map_sampling="fixed"`` a list must
+            have one map per boat (or a single map shared by all); with ``"per_reset"`` it is a
+            pool from which every reset draws a map for each boat that resets.
+        batch_size: ``[N]``, the number of boats.
+        device: torch device.
+        **options: fields of ``USVEnvConfig``.
+
+    Observation (``[N, 15 + 4K]``, everything in the boat's frame so one policy serves both
+    search directions): speed and angular velocity as fractions of their limits; goal offset,
+    distance and bearing; the offset to each of the four edges of the water; then the ``K``
+    nearest obstacles (``k_nearest``, "dynamic region restriction"), sorted by clearance, each as
+    the offset to the nearest point of its surface (inflated by ``safety_radius``), its clearance,
+    and a ``valid`` flag. Slots with no obstacle (fewer than K, or beyond ``sensor_range``) hold
+    the sentinel ``(0, 0, padding_clearance / obs_scale, 0)``. See ``OBSERVATION_FIELDS``.
+
+    Episodes end when the step's segment comes within ``goal_radius`` of the goal (terminated,
+    ``success``), when the segment touches an obstacle or the end point leaves the water
+    (terminated, ``collision``; a step that does both counts as a collision), or after
+    ``max_steps`` (truncated).
+    """
+
+    batch_locked = True
+
+    def __init__(
+        self,
+        scenario: Scenario | Sequence[Scenario],
+        batch_size: Sequence[int] | torch.Size = (1,),
+        device: torch.device | str = "cpu",
+        **options: Any,
+    ) -> None:
+        batch_size = torch.Size(batch_size)
+        if len(batch_size) != 1 or batch_size[0] < 1:
+            raise ValueError(f"batch_size must be [N] with N >= 1, got {list(batch_size)}")
+        super().__init__(device=device, batch_size=batch_size)
+        self.config = cfg = USVEnvConfig(**options)
+        self.limits = cfg.kinematics
+        self.reward_cfg = cfg.reward_config
+        n = batch_size[0]
+        scenarios = [scenario] if isinstance(scenario, Scenario) else list(scenario)
+        if not scenarios:
+            raise ValueError("USVEnv needs at least one scenario")
+        if cfg.map_sampling == "fixed" and len(scenarios) not in (1, n):
+            raise ValueError(
+                f"with map_sampling='fixed' give one scenario or one per boat ({n}), got {len(scenarios)}"
+            )
+        self.scenarios = scenarios
+        dev = self.device
+        self._rng = torch.Generator(device=dev)
+        self._rng.manual_seed(0)
+
+        # Per-map tables (pool rows); boats index them through ``_map_index``.
+        pool = ObstacleTensors.from_scenarios(scenarios, device=dev)
+        self._pool = pool
+        self._pool_size = torch.tensor([list(map(float, s.size)) for s in scenarios], device=dev)
+        self._pool_start = torch.tensor([list(map(float, s.start)) for s in scenarios], device=dev)
+        self._pool_goal = torch.tensor([list(map(float, s.goal)) for s in scenarios], device=dev)
+        self._pool_goal_radius = torch.tensor([float(s.goal_radius) for s in scenarios], device=dev)
+        if cfg.map_sampling == "per_reset" or len(scenarios) == n and n > 1:
+            self._map_index = torch.arange(n, device=dev) % len(scenarios)
+            self._obstacles = pool.index_maps(self._map_index)
+            self._per_boat_maps = True
+        else:
+            self._map_index = torch.zeros(n, dtype=torch.long, device=dev)
+            self._obstacles = pool
+            self._per_boat_maps = False
+
+        if cfg.direction == "forward":
+            direction = torch.zeros(n, dtype=torch.long, device=dev)
+        elif cfg.direction == "backward":
+            direction = torch.ones(n, dtype=torch.long, device=dev)
+        else:
+            direction = torch.arange(n, device=dev) % 2
+        self._direction = direction
+
+        m = pool.n_obstacles
+        self.k = m if cfg.k_nearest is None else int(cfg.k_nearest)
+        self.observation_dim = len(OBSERVATION_FIELDS) + len(OBSTACLE_FIELDS) * self.k
+
+        # Boat state.
+        self._position = torch.zeros(n, 2, device=dev)
+        self._heading = torch.zeros(n, device=dev)
+        self._speed = torch.zeros(n, device=dev)
+        self._angular_velocity = torch.zeros(n, device=dev)
+        self._steps = torch.zeros(n, dtype=torch.long, device=dev)
+        self._clearance = torch.zeros(n, m, device=dev)
+        self._goal_distance = torch.zeros(n, device=dev)
+        self._start = torch.zeros(n, 2, device=dev)
+        self._goal = torch.zeros(n, 2, device=dev)
+        self._refresh_endpoints(torch.ones(n, dtype=torch.bool, device=dev))
+        self._make_specs()
+
+    # ------------------------------------------------------------------ specs
+    def _make_specs(self) -> None:
+        n = self.batch_size[0]
+        scalar = (n, 1)
+
+        def f():
+            return Unbounded(shape=scalar, device=self.device)
+
+        def flag():
+            return Categorical(2, shape=scalar, dtype=torch.bool, device=self.device)
+
+        self.observation_spec = Composite(
+            observation=Unbounded(shape=(n, self.observation_dim), device=self.device),
+            position=Unbounded(shape=(n, 2), device=self.device),
+            heading=f(), speed=f(), angular_velocity=f(),
+            direction=Categorical(2, shape=scalar, dtype=torch.long, device=self.device),
+            success=flag(), collision=flag(),
+            min_clearance=f(), heading_change=f(), forward_distance=f(),
+            step_count=Unbounded(shape=scalar, dtype=torch.long, device=self.device),
+            reward_terms=Composite({k: f() for k in REWARD_TERMS}, shape=(n,), device=self.device),
+            shape=(n,), device=self.device,
+        )
+        self.action_spec = Bounded(low=-1.0, high=1.0, shape=(n, 2), device=self.device)
+        self.reward_spec = Unbounded(shape=scalar, device=self.device)
+        self.done_spec = Composite(
+            done=flag(), terminated=flag(), truncated=flag(), shape=(n,), device=self.device
+        )
+
+    # ------------------------------------------------------------------ helpers
+    @property
+    def goal_radius(self) -> torch.Tensor:
+        return self._pool_goal_radius[self._map_index]
+
+    @property
+    def direction(self) -> torch.Tensor:
+        return self._direction
+
+    def _refresh_endpoints(self, rows: torch.Tensor) -> None:
+        """Set start/goal of boats ``rows`` (bool mask) from their map and direction."""
+        idx = self._map_index
+        s, g = self._pool_start[idx], self._pool_goal[idx]
+        back = (self._direction == 1).unsqueeze(-1)
+        start = torch.where(back, g, s)
+        goal = torch.where(back, s, g)
+        r = rows.unsqueeze(-1)
+        self._start = torch.where(r, start, self._start)
+        self._goal = torch.where(r, goal, self._goal)
+
+    def _initial_heading(self, rows: torch.Tensor) -> torch.Tensor:
+        n = rows.shape[0]
+        ih = self.config.initial_heading
+        if ih == "goal":
+            to_goal = self._goal - self._start
+            heading = torch.atan2(to_goal[:, 1], to_goal[:, 0])
+        elif isinstance(ih, (int, float)):
+            heading = torch.full((n,), math.radians(ih), device=self.device)
+        else:
+            lo, hi = math.radians(ih[0]), math.radians(ih[1])
+            heading = lo + (hi - lo) * torch.rand(n, generator=self._rng, device=self.device)
+        noise = self.config.initial_heading_noise_deg
+        if noise:
+            u = torch.rand(n, generator=self._rng, device=self.device) * 2 - 1
+            heading = heading + math.radians(noise) * u
+        return wrap_angle(heading)
+
+    def _observe(self, sd: torch.Tensor, rows: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """Observation ``[N, D]`` and min clearance ``[N]`` from the current state and distances.
+
+        With ``rows`` (an index tensor), only those boats are observed (``sd`` holds their rows).
+        """
+        cfg = self.config
+        scale = 1.0 / cfg.obs_scale
+        heading, p, goal = self._heading, self._position, self._goal
+        speed, omega = self._speed, self._angular_velocity
+        size = self._pool_size[self._map_index] if self._per_boat_maps else self._pool_size[:1]
+        if rows is not None:
+            heading, p, goal, speed, omega = heading[rows], p[rows], goal[rows], speed[rows], omega[rows]
+            size = size[rows] if self._per_boat_maps else size
+        cos, sin = heading.cos(), heading.sin()
+        to_goal = goal - p
+        dist = to_goal.norm(dim=-1, keepdim=True)
+        goal_body = _body_frame(to_goal, cos, sin)
+        # Offsets to the four edges: (-x, 0), (W - x, 0), (0, -y), (0, H - y), rotated into the boat frame.
+        ex = torch.cat((-p[:, :1], size[:, :1] - p[:, :1]), -1).unsqueeze(-1)  # [N, 2, 1]
+        ey = torch.cat((-p[:, 1:], size[:, 1:] - p[:, 1:]), -1).unsqueeze(-1)
+        rot_x = torch.stack((cos, -sin), -1).unsqueeze(1)  # body coords of the world x axis
+        rot_y = torch.stack((sin, cos), -1).unsqueeze(1)
+        edges_body = torch.cat((ex * rot_x, ey * rot_y), 1).reshape(-1, 8)
+        own = torch.cat(
+            (
+                speed.unsqueeze(-1) / self.limits.max_speed,
+                omega.unsqueeze(-1) / self.limits.max_angular_velocity,
+                goal_body * scale,
+                dist * scale,
+                goal_body / dist.clamp_min(1e-6),
+            ),
+            dim=-1,
+        )
+        n, m = sd.shape
+        min_clearance = None
+        parts = [own, edges_body * scale]
+        k_eff = min(self.k, m)
+        if k_eff:
+            sensed = sd if math.isinf(cfg.sensor_range) else torch.where(sd <= cfg.sensor_range, sd, math.inf)
+            if k_eff < m:
+                clear, idx = torch.topk(sensed, k_eff, dim=-1, largest=False, sorted=True)
+            else:
+                clear, idx = torch.sort(sensed, dim=-1)
+            if math.isinf(cfg.sensor_range):
+                min_clearance = clear[:, 0]
+            obstacles = self._obstacles if rows is None or not self._per_boat_maps else self._obstacles.index_maps(rows)
+            off = obstacles.nearest_offsets(p, idx, clear)
+            valid = torch.isfinite(clear)
+            off_body = _body_frame(off, cos, sin) * valid.unsqueeze(-1)
+            clear = torch.where(valid, clear, cfg.padding_clearance)
+            block = torch.cat(
+                (off_body * scale, (clear * scale).unsqueeze(-1), valid.unsqueeze(-1).to(sd.dtype)), dim=-1
+            )
+            parts.append(block.reshape(n, -1))
+        if self.k > k_eff:
+            pad = torch.tensor([0.0, 0.0, cfg.padding_clearance * scale, 0.0], device=self.device)
+            parts.append(pad.repeat(n, self.k - k_eff))
+        if min_clearance is None:
+            min_clearance = sd.min(-1).values if m else torch.full((n,), math.inf, device=self.device)
+        return torch.cat(parts, dim=-1), min_clearance
+
+    def _output(self, obs, min_clearance, success, collision, heading_change, forward_distance, terms=None):
+        n = self.batch_size[0]
+        col = lambda x: x.unsqueeze(-1)  # noqa: E731
+        out = {
+            "observation": obs,
+            "position": self._position.clone(),
+            "heading": col(self._heading),
+            "speed": col(self._speed),
+            "angular_velocity": col(self._angular_velocity),
+            "direction": col(self._direction),
+            "success": col(success),
+            "collision": col(collision),
+            "min_clearance": col(min_clearance),
+            "heading_change": col(heading_change),
+            "forward_distance": col(forward_distance),
+            "step_count": col(self._steps),
+        }
+        zero = torch.zeros(n, 1, device=self.device)
+        out["reward_terms"] = TensorDict(
+            {k: (col(terms[k]) if terms is not None else zero) for k in REWARD_TERMS}, batch_size=(n,), device=self.device
+        )
+        return out
+
+    # ------------------------------------------------------------------ EnvBase API
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        n = self.batch_size[0]
+        partial = tensordict is not None and "_reset" in tensordict.keys()
+        rows = tensordict.get("_reset").reshape(n) if partial else torch.ones(n, dtype=torch.bool, device=self.device)
+        if self.config.map_sampling == "per_reset":
+            self._resample_maps(rows)
+        self._refresh_endpoints(rows)
+        r2 = rows.unsqueeze(-1)
+        self._position = torch.where(r2, self._start, self._position)
+        self._heading = torch.where(rows, self._initial_heading(rows), self._heading)
+        self._speed = torch.where(rows, 0.0, self._speed)
+        self._angular_velocity = torch.where(rows, 0.0, self._angular_velocity)
+        self._steps = torch.where(rows, 0, self._steps)
+        self._goal_distance = (self._goal - self._position).norm(dim=-1)
+        if partial and self._obstacles.n_maps == 1 and n > 1:
+            # Only the reset boats need new distances: EnvBase keeps the other rows of the
+            # output from the previous step, so those rows of ``obs`` are never read.
+            idx = rows.nonzero(as_tuple=True)[0]
+            sd_rows = self._obstacles.signed_distance(self._position[idx])
+            self._clearance = self._clearance.index_copy(0, idx, sd_rows)
+            obs_rows, min_rows = self._observe(sd_rows, rows=idx)
+            obs = torch.zeros(n, self.observation_dim, device=self.device).index_copy_(0, idx, obs_rows)
+            min_clearance = torch.zeros(n, device=self.device).index_copy_(0, idx, min_rows)
+        else:
+            sd = self._obstacles.signed_distance(self._position)
+            self._clearance = sd
+            obs, min_clearance = self._observe(sd)
+        false = torch.zeros(n, dtype=torch.bool, device=self.device)
+        zero = torch.zeros(n, device=self.device)
+        out = self._output(obs, min_clearance, false, false, zero, zero)
+        out["done"] = false.unsqueeze(-1).clone()
+        out["terminated"] = false.unsqueeze(-1).clone()
+        out["truncated"] = false.unsqueeze(-1).clone()
+        return TensorDict(out, batch_size=self.batch_size, device=self.device)
+
+    def _resample_maps(self, rows: torch.Tensor) -> None:
+        idx = torch.nonzero(rows, as_tuple=True)[0]
+        if idx.numel() == 0:
+            return
+        draw = torch.randint(len(self.scenarios), (idx.numel(),), generator=self._rng, device=self.device)
+        self._map_index[idx] = draw
+        self._obstacles.assign_rows(idx, self._pool.index_maps(draw))
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        p0 = self._position
+        goal = self._goal
+        (p1, heading, speed, omega, dpsi, forward) = integrate(
+            self.limits, tensordict.get("action"), p0, self._heading, self._speed, self._angular_velocity
+        )
+        sd1 = self._obstacles.signed_distance(p1)
+        self._position, self._heading, self._speed, self._angular_velocity = p1, heading, speed, omega
+        obs, min_clearance = self._observe(sd1)
+        size = self._pool_size[self._map_index] if self._per_boat_maps else self._pool_size[:1]
+        outside = ((p1 < 0) | (p1 > size)).any(-1)
+        hit = self._obstacles.swept_hits(p0, p1, self._clearance, sd1, forward, end_hit=min_clearance <= 0) | outside
+        reached = (point_segment_distance(goal, p0, p1) <= self.goal_radius) & ~hit
+        self._clearance = sd1
+        self._steps = self._steps + 1
+        terminated = hit | reached
+        truncated = (self._steps >= self.config.max_steps) & ~terminated
+        goal_distance = (goal - p1).norm(dim=-1)
+        cos_bearing = obs[:, 5]
+        terms = reward_terms(
+            self.reward_cfg,
+            reached=reached,
+            hit=hit,
+            goal_distance_before=self._goal_distance,
+            goal_distance=goal_distance,
+            cos_goal_bearing=cos_bearing,
+            speed_fraction=speed / self.limits.max_speed,
+            min_clearance=min_clearance,
+        )
+        self._goal_distance = goal_distance
+        reward = sum(terms.values())
+        out = self._output(obs, min_clearance, reached, hit, dpsi, forward, terms)
+        out["reward"] = reward.unsqueeze(-1)
+        out["terminated"] = terminated.unsqueeze(-1)
+        out["truncated"] = truncated.unsqueeze(-1)
+        out["done"] = (terminated | truncated).unsqueeze(-1)
+        return TensorDict(out, batch_size=self.batch_size, device=self.device)
+
+    def _set_seed(self, seed: int | None) -> None:
+        if seed is None:
+            seed = int(torch.empty((), dtype=torch.int64).random_().item())
+        self._rng.manual_seed(int(seed))
+
+    # ------------------------------------------------------------------ extras
+    def options(self) -> dict[str, Any]:
+        """The options this environment was built with (round-trips through ``USVEnv(**options)``)."""
+        return asdict(self.config)

@@ -1,0 +1,191 @@
+"""Seeded random scenarios, for training on many maps and for tests.
+
+Every map returned is fully validated (the same checks as a scenario file) and solvable,
+and the same arguments give the same map bit for bit: all randomness comes from one
+``numpy.random.Generator`` seeded with ``seed``.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Sequence
+
+import numpy as np
+from shapely.geometry import Point
+
+from usv_torchrl.scenario.schema import Circle, Polygon, Rect, Scenario, ScenarioError
+
+__all__ = ["GenerationError", "random_scenario", "random_scenarios", "GENERATOR_KINDS"]
+
+#: Obstacle kinds the generator can draw ("triangle" gives a :class:`Polygon`).
+GENERATOR_KINDS = ("circle", "rect", "triangle")
+
+_DECIMALS = 3  # coordinates are rounded to 1 mm so that dumped YAML stays readable
+_DRAWS_PER_OBSTACLE = 50  # rejected placements (too close to start/goal) before giving up a try
+_ENDPOINT_DRAWS = 1000
+
+
+class GenerationError(ScenarioError):
+    """No valid, solvable map was found with the given arguments."""
+
+
+def _round(x: float) -> float:
+    return round(float(x), _DECIMALS)
+
+
+def _count_range(n_obstacles) -> tuple[int, int]:
+    if isinstance(n_obstacles, numbers.Integral) and not isinstance(n_obstacles, bool):
+        lo = hi = int(n_obstacles)
+    elif isinstance(n_obstacles, Sequence) and len(n_obstacles) == 2:
+        lo, hi = (int(v) for v in n_obstacles)
+    else:
+        raise ValueError(f"n_obstacles must be an int or a (lo, hi) pair, got {n_obstacles!r}")
+    if not 0 <= lo <= hi:
+        raise ValueError(f"n_obstacles range must satisfy 0 <= lo <= hi, got {n_obstacles!r}")
+    return lo, hi
+
+
+def _draw_obstacle(rng: np.random.Generator, kind: str, w: float, h: float, radius_range):
+    """One obstacle of ``kind`` centred uniformly in the water, sized by ``radius_range``."""
+    cx, cy = rng.uniform(0.0, w), rng.uniform(0.0, h)
+    lo, hi = radius_range
+    if kind == "circle":
+        return Circle(center=(_round(cx), _round(cy)), radius=_round(rng.uniform(lo, hi)))
+    if kind == "rect":
+        hx, hy = rng.uniform(lo, hi, size=2)
+        return Rect(
+            min=(_round(cx - hx), _round(cy - hy)), max=(_round(cx + hx), _round(cy + hy))
+        )
+    # triangle: three vertices on a circle, 120 deg apart +- 30 deg, so never a sliver,
+    # listed counter-clockwise.
+    r = rng.uniform(lo, hi)
+    angles = rng.uniform(0.0, 2 * math.pi) + np.arange(3) * (2 * math.pi / 3)
+    angles = angles + rng.uniform(-math.pi / 6, math.pi / 6, size=3)
+    return Polygon(
+        vertices=tuple(
+            (_round(cx + r * math.cos(a)), _round(cy + r * math.sin(a))) for a in angles
+        )
+    )
+
+
+def _draw_endpoints(rng, w, h, start, goal):
+    """Resolve "random" start/goal: uniform points at least half the diagonal apart."""
+    if start != "random" and goal != "random":
+        return start, goal
+    min_gap = 0.5 * math.hypot(w, h)
+    for _ in range(_ENDPOINT_DRAWS):
+        s = start if start != "random" else (_round(rng.uniform(0, w)), _round(rng.uniform(0, h)))
+        g = goal if goal != "random" else (_round(rng.uniform(0, w)), _round(rng.uniform(0, h)))
+        if math.dist(s, g) >= min_gap:
+            return s, g
+    raise GenerationError(
+        f"could not draw a start/goal pair at least {min_gap:.3g} m apart "
+        f"(start={start!r}, goal={goal!r})",
+        source="random_scenario",
+    )
+
+
+def random_scenario(
+    seed: int,
+    size=(20.0, 20.0),
+    n_obstacles=(20, 40),
+    kinds=("circle", "rect", "triangle"),
+    radius_range=(0.4, 1.5),
+    start=None,
+    goal=None,
+    clearance: float = 1.0,
+    goal_radius: float = 0.5,
+    safety_radius: float = 0.0,
+    max_tries: int = 100,
+    name: str | None = None,
+) -> Scenario:
+    """A random, validated, solvable scenario, reproducible from ``seed``.
+
+    * ``n_obstacles``: an int, or an inclusive ``(lo, hi)`` range drawn per map.
+    * ``kinds``: drawn uniformly per obstacle; ``radius_range`` is the circle radius, the
+      rect half-width/half-height, and the triangle circumradius (m).
+    * ``start`` / ``goal``: default ``(1, 1)`` and ``(W-1, H-1)``; ``"random"`` draws them
+      (uniform, at least half the diagonal apart).
+    * ``clearance``: obstacles (grown by ``safety_radius``) keep at least this far from the
+      start and the goal, so that episodes do not begin or end squeezed against a wall.
+    * Maps the planner cannot solve are redrawn, up to ``max_tries`` times, then
+      :class:`GenerationError`.
+    """
+    w, h = (float(v) for v in size)
+    if not (w > 0 and h > 0):
+        raise ValueError(f"size must be positive, got {size!r}")
+    lo_n, hi_n = _count_range(n_obstacles)
+    kinds = tuple(kinds)
+    bad = [k for k in kinds if k not in GENERATOR_KINDS]
+    if not kinds or bad:
+        raise ValueError(f"kinds must be a non-empty subset of {GENERATOR_KINDS}, got {kinds!r}")
+    r_lo, r_hi = (float(v) for v in radius_range)
+    if not 0.01 <= r_lo <= r_hi:
+        raise ValueError(f"radius_range must satisfy 0.01 <= lo <= hi, got {radius_range!r}")
+    if clearance < 0:
+        raise ValueError(f"clearance must be >= 0, got {clearance!r}")
+    if max_tries < 1:
+        raise ValueError(f"max_tries must be >= 1, got {max_tries!r}")
+    start = (1.0, 1.0) if start is None else start
+    goal = (w - 1.0, h - 1.0) if goal is None else goal
+    for label, p in (("start", start), ("goal", goal)):
+        if p != "random":
+            if not (0.0 <= p[0] <= w and 0.0 <= p[1] <= h):
+                raise ValueError(f"{label} {p!r} lies outside the water [0, {w}] x [0, {h}]")
+    name = f"random_{seed}" if name is None else name
+    source = f"random_scenario(seed={seed})"
+
+    rng = np.random.default_rng(seed)
+    last_error = "no try completed"
+    for _ in range(max_tries):
+        s, g = _draw_endpoints(rng, w, h, start, goal)
+        s, g = (float(s[0]), float(s[1])), (float(g[0]), float(g[1]))
+        n = int(rng.integers(lo_n, hi_n + 1))
+        keep_clear = (Point(s), Point(g))
+        obstacles = []
+        for _ in range(n * _DRAWS_PER_OBSTACLE):
+            if len(obstacles) == n:
+                break
+            kind = kinds[int(rng.integers(len(kinds)))]
+            obs = _draw_obstacle(rng, kind, w, h, (r_lo, r_hi))
+            shape = obs.to_shapely(inflate=safety_radius)
+            if all(shape.distance(p) >= clearance for p in keep_clear):
+                obstacles.append(obs)
+        if len(obstacles) < n:
+            last_error = f"could only place {len(obstacles)} of {n} obstacles clear of start/goal"
+            continue
+        candidate = Scenario(
+            size=(w, h),
+            start=s,
+            goal=g,
+            obstacles=tuple(obstacles),
+            goal_radius=goal_radius,
+            safety_radius=safety_radius,
+            name=name,
+        )
+        try:
+            # the full file-level validation (incl. reachability), so every generated map
+            # is also a valid scenario file once dumped.
+            return Scenario.from_dict(candidate.to_dict(), source=source, check_path=True)
+        except ScenarioError as e:
+            last_error = e.problem
+    raise GenerationError(
+        f"no valid, solvable map in {max_tries} tries (last problem: {last_error}); "
+        "use fewer or smaller obstacles, a smaller clearance or more max_tries",
+        source=source,
+    )
+
+
+def random_scenarios(n: int, seed: int, **kw) -> list[Scenario]:
+    """``n`` random scenarios; the per-map seeds derive deterministically from ``seed``.
+
+    Keyword arguments go to :func:`random_scenario`; a ``name`` gets an ``_<i>`` suffix.
+    """
+    seeds = np.random.SeedSequence(seed).generate_state(n, dtype=np.uint32) if n > 0 else []
+    base = kw.pop("name", None)
+    out = []
+    for i, s in enumerate(seeds):
+        nm = f"{base}_{i}" if base is not None else None
+        out.append(random_scenario(int(s), name=nm, **kw))
+    return out

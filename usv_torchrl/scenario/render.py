@@ -1,0 +1,131 @@
+"""Drawing scenarios with matplotlib.
+
+:func:`draw_scenario` draws onto any ``Axes`` so that other figures (trained paths,
+bidirectional evaluations) can draw the map first and their own lines on top.
+:func:`render_scenario` writes a stand-alone PNG without touching pyplot's global state
+(safe in headless runs and worker processes).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib.patches as mpatches
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from usv_torchrl.scenario.schema import Circle, Polygon, Rect, Scenario
+
+__all__ = ["draw_scenario", "render_scenario"]
+
+WATER_COLOR = "#d6eaf8"
+OBSTACLE_COLOR = "#5d6d7e"
+INFLATED_COLOR = "#c0392b"
+START_COLOR = "#1e8449"
+GOAL_COLOR = "#c0392b"
+REFERENCE_COLOR = "#e67e22"
+
+
+def _obstacle_patch(obstacle, **kw):
+    if isinstance(obstacle, Circle):
+        return mpatches.Circle(obstacle.center, obstacle.radius, **kw)
+    if isinstance(obstacle, Rect):
+        (x0, y0), (x1, y1) = obstacle.min, obstacle.max
+        return mpatches.Rectangle((x0, y0), x1 - x0, y1 - y0, **kw)
+    if isinstance(obstacle, Polygon):
+        return mpatches.Polygon(obstacle.vertices, closed=True, **kw)
+    raise TypeError(f"not an obstacle: {obstacle!r}")
+
+
+def _inflated_patch(obstacle, inflate: float, **kw):
+    """Outline of the obstacle grown by the boat's safety radius (what the boat must avoid)."""
+    if isinstance(obstacle, Circle):
+        return mpatches.Circle(obstacle.center, obstacle.radius + inflate, **kw)
+    ring = obstacle.to_shapely(inflate=inflate).exterior.coords
+    return mpatches.Polygon(list(ring), closed=True, **kw)
+
+
+def draw_scenario(ax, scenario: Scenario, show_reference: bool = True):
+    """Draw water, obstacles (and their safety outline), start, goal and the reference path.
+
+    Obstacles reaching past the edge of the water (coastlines) are clipped to the water.
+    Returns the reference ``(length, waypoints)``, or None when not shown or unreachable.
+    """
+    w, h = scenario.size
+    water = mpatches.Rectangle(
+        (0, 0), w, h, facecolor=WATER_COLOR, edgecolor="#1b4f72", lw=1.2, zorder=0
+    )
+    ax.add_patch(water)
+    for o in scenario.obstacles:
+        patch = _obstacle_patch(o, facecolor=OBSTACLE_COLOR, edgecolor="#283747", lw=0.6, zorder=2)
+        ax.add_patch(patch)
+        patch.set_clip_path(water)
+    if scenario.safety_radius > 0:
+        for i, o in enumerate(scenario.obstacles):
+            patch = _inflated_patch(
+                o,
+                scenario.safety_radius,
+                fill=False,
+                edgecolor=INFLATED_COLOR,
+                ls="--",
+                lw=0.7,
+                zorder=2,
+                label=f"safety radius {scenario.safety_radius:g} m" if i == 0 else None,
+            )
+            ax.add_patch(patch)
+            patch.set_clip_path(water)
+
+    reference = None
+    if show_reference:
+        from usv_torchrl.planning.shortest_path import NoPathError, shortest_path
+
+        try:
+            reference = shortest_path(scenario)
+        except NoPathError:
+            reference = None
+        if reference is not None:
+            length, path = reference
+            ax.plot(
+                path[:, 0], path[:, 1], color=REFERENCE_COLOR, lw=1.6, zorder=3,
+                label=f"shortest path {length:.2f} m",
+            )
+    ax.add_patch(
+        mpatches.Circle(
+            scenario.goal, scenario.goal_radius, fill=False, edgecolor=GOAL_COLOR,
+            ls=":", lw=1.0, zorder=4,
+        )
+    )
+    ax.plot(*scenario.start, marker="o", ms=7, color=START_COLOR, zorder=5, ls="none", label="start")
+    ax.plot(*scenario.goal, marker="*", ms=11, color=GOAL_COLOR, zorder=5, ls="none", label="goal")
+    pad = 0.03 * max(w, h)
+    ax.set_xlim(-pad, w + pad)
+    ax.set_ylim(-pad, h + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    return reference
+
+
+def render_scenario(
+    scenario: Scenario, out: str | Path, show_reference: bool = True, dpi: int = 150
+) -> Path:
+    """Write a PNG of the scenario; the title carries the reference path length."""
+    fig = Figure(figsize=(6.4, 6.4))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    reference = draw_scenario(ax, scenario, show_reference=show_reference)
+    title = scenario.name or "scenario"
+    if reference is not None:
+        length = reference[0]
+        title += (
+            f": shortest path {length:.2f} m "
+            f"({length / scenario.straight_line_length:.3f} x straight line)"
+        )
+    elif show_reference:
+        title += ": no collision-free path"
+    ax.set_title(title, fontsize=10)
+    ax.legend(loc="upper left", fontsize=7, framealpha=0.85)
+    fig.tight_layout()
+    out = Path(out)
+    fig.savefig(out, dpi=dpi)
+    return out

@@ -1,0 +1,583 @@
+"""The scenario (map) schema: obstacles, :class:`Scenario`, validation and YAML I/O.
+
+A scenario file is the user-facing contract of the whole pipeline, so parsing is strict:
+every problem is reported as a :class:`ScenarioError` whose message names the file, the
+field path (``obstacles[3].circle.radius``) and what is wrong, and nothing is silently
+fixed. The format is described in ``docs/scenarios.md``::
+
+    name: paper_20x20          # optional
+    size: [20, 20]             # the water spans [0, W] x [0, H] (metres)
+    start: [0, 0]
+    goal: [19, 19]
+    goal_radius: 0.5           # optional, default 0.5
+    safety_radius: 0.0         # optional, default 0
+    obstacles:
+      - circle: {center: [6, 5], radius: 1.0}
+      - rect: {min: [9, 9], max: [11, 12]}
+      - polygon: [[14, 3], [16, 3], [15, 5]]
+
+Constructing the dataclasses directly (as the generator does) only normalises types; call
+:meth:`Scenario.validate` to run the geometric checks on such an object.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import numbers
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar, Union
+
+import numpy as np
+import shapely
+import yaml
+from shapely.geometry import LinearRing, Point
+from shapely.geometry import Polygon as ShapelyPolygon
+from shapely.validation import explain_validity
+
+__all__ = [
+    "Circle",
+    "Rect",
+    "Polygon",
+    "Obstacle",
+    "Scenario",
+    "ScenarioError",
+    "OBSTACLE_KINDS",
+    "DEFAULT_CIRCLE_SEGMENTS",
+]
+
+Point2 = tuple[float, float]
+
+#: Number of sides of the circumscribed polygon that stands in for a circle in the planner.
+DEFAULT_CIRCLE_SEGMENTS = 32
+
+
+class ScenarioError(ValueError):
+    """An invalid scenario. ``str(err)`` reads ``"<source>: <field>: <problem>"``.
+
+    ``source`` (the file, or ``"<dict>"``), ``field`` (e.g. ``"obstacles[3].circle.radius"``,
+    or None for problems with the file as a whole) and ``problem`` are kept as attributes so
+    that callers can re-format the message.
+    """
+
+    def __init__(self, problem: str, source: str | None = None, field: str | None = None):
+        self.problem = problem
+        self.source = source
+        self.field = field
+        parts = [p for p in (source, field) if p]
+        super().__init__(": ".join([*parts, problem]))
+
+
+# --------------------------------------------------------------------------------------
+# obstacles
+# --------------------------------------------------------------------------------------
+
+
+def _fmt(x: float) -> str:
+    """Short, exact-enough rendering of a coordinate for error messages."""
+    return f"{x:g}"
+
+
+def _fmt_pt(p) -> str:
+    return f"({_fmt(p[0])}, {_fmt(p[1])})"
+
+
+def _as_point(p) -> Point2:
+    return (float(p[0]), float(p[1]))
+
+
+def _mitre_inflate(geom, inflate: float):
+    """Grow ``geom`` by ``inflate`` with sharp (mitred) corners.
+
+    A mitre offset contains the exact Minkowski sum with a disk (a round buffer would be
+    a polygon *inscribed* in it and so cut corners), which keeps planners conservative.
+    """
+    if inflate <= 0.0:
+        return geom
+    return geom.buffer(inflate, join_style="mitre", mitre_limit=5.0)
+
+
+@dataclass(frozen=True)
+class Circle:
+    """A circular obstacle (island, buoy, moored boat)."""
+
+    center: Point2
+    radius: float
+
+    kind: ClassVar[str] = "circle"
+
+    def __post_init__(self):
+        object.__setattr__(self, "center", _as_point(self.center))
+        object.__setattr__(self, "radius", float(self.radius))
+
+    def to_shapely(self, inflate: float = 0.0, circle_segments: int = DEFAULT_CIRCLE_SEGMENTS):
+        """The circle grown by ``inflate`` as a *circumscribed* regular ``circle_segments``-gon.
+
+        The vertices sit at ``R / cos(pi / n)`` so that the polygon contains the true circle
+        of radius ``R = radius + inflate``: a path that avoids the polygon avoids the circle.
+        """
+        n = int(circle_segments)
+        if n < 3:
+            raise ValueError(f"circle_segments must be >= 3, got {circle_segments}")
+        r = (self.radius + inflate) / math.cos(math.pi / n)
+        a = np.arange(n) * (2.0 * math.pi / n)
+        cx, cy = self.center
+        return ShapelyPolygon(np.column_stack([cx + r * np.cos(a), cy + r * np.sin(a)]))
+
+    def to_dict(self) -> dict:
+        return {"circle": {"center": list(self.center), "radius": self.radius}}
+
+
+@dataclass(frozen=True)
+class Rect:
+    """An axis-aligned rectangular obstacle ``[min.x, max.x] x [min.y, max.y]``."""
+
+    min: Point2
+    max: Point2
+
+    kind: ClassVar[str] = "rect"
+
+    def __post_init__(self):
+        object.__setattr__(self, "min", _as_point(self.min))
+        object.__setattr__(self, "max", _as_point(self.max))
+
+    def to_shapely(self, inflate: float = 0.0, circle_segments: int = DEFAULT_CIRCLE_SEGMENTS):
+        """The rectangle grown by ``inflate`` (mitred, so still a rectangle)."""
+        (x0, y0), (x1, y1) = self.min, self.max
+        return _mitre_inflate(shapely.box(x0, y0, x1, y1), inflate)
+
+    def to_dict(self) -> dict:
+        return {"rect": {"min": list(self.min), "max": list(self.max)}}
+
+
+@dataclass(frozen=True)
+class Polygon:
+    """A simple polygonal obstacle, >= 3 vertices, either winding, ring not closed."""
+
+    vertices: tuple[Point2, ...]
+
+    kind: ClassVar[str] = "polygon"
+
+    def __post_init__(self):
+        object.__setattr__(self, "vertices", tuple(_as_point(v) for v in self.vertices))
+
+    def to_shapely(self, inflate: float = 0.0, circle_segments: int = DEFAULT_CIRCLE_SEGMENTS):
+        """The polygon grown by ``inflate`` with mitred corners (conservative)."""
+        return _mitre_inflate(ShapelyPolygon(self.vertices), inflate)
+
+    def to_dict(self) -> dict:
+        return {"polygon": [list(v) for v in self.vertices]}
+
+
+Obstacle = Union[Circle, Rect, Polygon]
+OBSTACLE_KINDS: dict[str, type] = {"circle": Circle, "rect": Rect, "polygon": Polygon}
+
+
+# --------------------------------------------------------------------------------------
+# YAML loading: strict about duplicates, lenient about YAML 1.1's float spelling
+# --------------------------------------------------------------------------------------
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """SafeLoader that rejects duplicate keys and reads ``1e-3`` as a float.
+
+    PyYAML follows YAML 1.1, where ``1e-3`` (no dot) is a *string*; a user who writes it
+    means a number, so we resolve the YAML 1.2 float spelling too. Duplicate keys would
+    otherwise silently keep the last value.
+    """
+
+
+_StrictLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
+
+
+def _construct_mapping_no_duplicates(loader, node, deep=False):
+    keys = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in keys:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"duplicate key {key!r}", key_node.start_mark
+            )
+        keys.add(key)
+    return loader.construct_mapping(node, deep=deep)
+
+
+_StrictLoader.add_constructor(
+    yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping_no_duplicates
+)
+
+
+class _FlowDict(dict):
+    """Marks an obstacle body to be dumped on one line (``{center: [6.0, 5.0], radius: 1.0}``)."""
+
+
+class _FlowList(list):
+    """Marks a polygon's vertex list to be dumped on one line."""
+
+
+class _Dumper(yaml.SafeDumper):
+    pass
+
+
+_Dumper.add_representer(
+    _FlowDict, lambda d, v: d.represent_mapping("tag:yaml.org,2002:map", v.items(), flow_style=True)
+)
+_Dumper.add_representer(
+    _FlowList, lambda d, v: d.represent_sequence("tag:yaml.org,2002:seq", v, flow_style=True)
+)
+
+
+# --------------------------------------------------------------------------------------
+# field parsing
+# --------------------------------------------------------------------------------------
+
+_TOP_KEYS = ("name", "size", "start", "goal", "goal_radius", "safety_radius", "obstacles")
+_REQUIRED_TOP_KEYS = ("size", "start", "goal")
+
+
+class _Parser:
+    """Turns raw YAML values into typed ones; every error names ``source`` and the field."""
+
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, field: str | None, problem: str):
+        raise ScenarioError(problem, source=self.source, field=field)
+
+    def keys(self, d: Mapping, allowed, required, field: str | None):
+        for k in d:
+            if k not in allowed:
+                hint = difflib.get_close_matches(str(k), allowed, n=1)
+                sug = f"; did you mean {hint[0]!r}?" if hint else ""
+                where = f"{field}.{k}" if field else str(k)
+                self.fail(where, f"unknown key {k!r} (allowed: {', '.join(allowed)}){sug}")
+        for k in required:
+            if k not in d:
+                self.fail(field, f"missing required key {k!r}")
+
+    def number(self, v: Any, field: str) -> float:
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
+            self.fail(field, f"must be a number, got {type(v).__name__} {v!r}")
+        x = float(v)
+        if not math.isfinite(x):
+            self.fail(field, f"must be finite, got {v!r}")
+        return x
+
+    def positive(self, v: Any, field: str) -> float:
+        x = self.number(v, field)
+        if x <= 0.0:
+            self.fail(field, f"must be > 0, got {_fmt(x)}")
+        return x
+
+    def non_negative(self, v: Any, field: str) -> float:
+        x = self.number(v, field)
+        if x < 0.0:
+            self.fail(field, f"must be >= 0, got {_fmt(x)}")
+        return x
+
+    def point(self, v: Any, field: str) -> Point2:
+        if not isinstance(v, (list, tuple)):
+            self.fail(field, f"must be a list [x, y], got {type(v).__name__} {v!r}")
+        if len(v) != 2:
+            self.fail(field, f"must have exactly 2 numbers [x, y], got {len(v)}")
+        return (self.number(v[0], f"{field}[0]"), self.number(v[1], f"{field}[1]"))
+
+    def mapping(self, v: Any, field: str) -> Mapping:
+        if not isinstance(v, Mapping):
+            self.fail(field, f"must be a mapping, got {type(v).__name__} {v!r}")
+        return v
+
+    # -- obstacles ----------------------------------------------------------------------
+
+    def obstacle(self, item: Any, field: str) -> Obstacle:
+        if not isinstance(item, Mapping):
+            self.fail(
+                field,
+                f"must be a mapping with one key out of {', '.join(OBSTACLE_KINDS)}, "
+                f"got {type(item).__name__} {item!r}",
+            )
+        if len(item) != 1:
+            self.fail(
+                field,
+                f"must have exactly one key (the obstacle kind: {', '.join(OBSTACLE_KINDS)}), "
+                f"got {list(item)}",
+            )
+        ((kind, body),) = item.items()
+        if kind not in OBSTACLE_KINDS:
+            hint = difflib.get_close_matches(str(kind), OBSTACLE_KINDS, n=1)
+            sug = f"; did you mean {hint[0]!r}?" if hint else ""
+            self.fail(
+                field, f"unknown obstacle kind {kind!r} (allowed: {', '.join(OBSTACLE_KINDS)}){sug}"
+            )
+        return getattr(self, f"_{kind}")(body, f"{field}.{kind}")
+
+    def _circle(self, body: Any, field: str) -> Circle:
+        body = self.mapping(body, field)
+        self.keys(body, ("center", "radius"), ("center", "radius"), field)
+        return Circle(
+            center=self.point(body["center"], f"{field}.center"),
+            radius=self.positive(body["radius"], f"{field}.radius"),
+        )
+
+    def _rect(self, body: Any, field: str) -> Rect:
+        body = self.mapping(body, field)
+        self.keys(body, ("min", "max"), ("min", "max"), field)
+        lo = self.point(body["min"], f"{field}.min")
+        hi = self.point(body["max"], f"{field}.max")
+        for axis, name in ((0, "x"), (1, "y")):
+            if not lo[axis] < hi[axis]:
+                self.fail(
+                    field,
+                    f"min must be < max on {name}, got min {_fmt_pt(lo)} and max {_fmt_pt(hi)}",
+                )
+        return Rect(min=lo, max=hi)
+
+    def _polygon(self, body: Any, field: str) -> Polygon:
+        if not isinstance(body, (list, tuple)):
+            self.fail(
+                field,
+                f"must be a list of [x, y] vertices, got {type(body).__name__} {body!r}",
+            )
+        if len(body) < 3:
+            self.fail(field, f"needs at least 3 vertices, got {len(body)}")
+        verts = tuple(self.point(v, f"{field}[{i}]") for i, v in enumerate(body))
+        n = len(verts)
+        for i in range(n):
+            if verts[i] == verts[i - 1]:
+                what = (
+                    "the last vertex (do not close the ring by repeating the first vertex)"
+                    if i == 0
+                    else f"vertex {i - 1}"
+                )
+                self.fail(f"{field}[{i}]", f"vertex {_fmt_pt(verts[i])} repeats {what}")
+        shape = ShapelyPolygon(verts)
+        if shape.area <= 0.0:
+            self.fail(field, "is degenerate (zero area: all vertices on one line)")
+        if not LinearRing(verts).is_simple or not shape.is_valid:
+            self.fail(field, f"is not a simple polygon ({explain_validity(shape)})")
+        return Polygon(vertices=verts)
+
+
+# --------------------------------------------------------------------------------------
+# the scenario
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A map: rectangular water ``[0, W] x [0, H]``, start, goal and obstacles.
+
+    Frozen and hashable so that planners can cache results per scenario.
+    ``safety_radius`` is the boat's clearance: obstacles count as grown by it everywhere
+    (planner, validation, environment).
+    """
+
+    size: Point2
+    start: Point2
+    goal: Point2
+    obstacles: tuple[Obstacle, ...] = ()
+    goal_radius: float = 0.5
+    safety_radius: float = 0.0
+    name: str | None = None
+
+    def __post_init__(self):
+        # normalise types only (lists -> tuples, ints -> floats) so that equality and
+        # hashing do not depend on how the object was built; validation is separate.
+        object.__setattr__(self, "size", _as_point(self.size))
+        object.__setattr__(self, "start", _as_point(self.start))
+        object.__setattr__(self, "goal", _as_point(self.goal))
+        obstacles = tuple(self.obstacles)
+        for i, o in enumerate(obstacles):
+            if not isinstance(o, (Circle, Rect, Polygon)):
+                raise TypeError(f"obstacles[{i}] must be a Circle, Rect or Polygon, got {o!r}")
+        object.__setattr__(self, "obstacles", obstacles)
+        object.__setattr__(self, "goal_radius", float(self.goal_radius))
+        object.__setattr__(self, "safety_radius", float(self.safety_radius))
+
+    # -- properties ---------------------------------------------------------------------
+
+    @property
+    def width(self) -> float:
+        return self.size[0]
+
+    @property
+    def height(self) -> float:
+        return self.size[1]
+
+    @property
+    def n_obstacles(self) -> int:
+        return len(self.obstacles)
+
+    def obstacle_counts(self) -> dict[str, int]:
+        """Number of obstacles per kind, e.g. ``{"rect": 28, "polygon": 4}`` (kinds present)."""
+        counts: dict[str, int] = {}
+        for o in self.obstacles:
+            counts[o.kind] = counts.get(o.kind, 0) + 1
+        return counts
+
+    @property
+    def straight_line_length(self) -> float:
+        """Euclidean start-goal distance, the lower bound of any path length."""
+        return math.dist(self.start, self.goal)
+
+    def reversed(self) -> Scenario:
+        """The same map with start and goal swapped (for bidirectional evaluation)."""
+        return dataclasses.replace(self, start=self.goal, goal=self.start)
+
+    # -- dict / YAML --------------------------------------------------------------------
+
+    def to_dict(self) -> dict:
+        """Plain-Python dict in the file schema (``name`` omitted when None)."""
+        d: dict[str, Any] = {}
+        if self.name is not None:
+            d["name"] = self.name
+        d["size"] = list(self.size)
+        d["start"] = list(self.start)
+        d["goal"] = list(self.goal)
+        d["goal_radius"] = self.goal_radius
+        d["safety_radius"] = self.safety_radius
+        d["obstacles"] = [o.to_dict() for o in self.obstacles]
+        return d
+
+    def to_yaml(self, path: str | Path, header: str | None = None) -> Path:
+        """Write the scenario to ``path`` (exact round trip through :meth:`from_yaml`).
+
+        ``header`` is written as ``#`` comment lines at the top of the file. Returns the path.
+        """
+        path = Path(path)
+        d = self.to_dict()
+        # one obstacle per line, in the same compact style as hand-written files
+        d["obstacles"] = [
+            {kind: (_FlowList if isinstance(body, list) else _FlowDict)(body)}
+            for o in d["obstacles"]
+            for kind, body in o.items()
+        ]
+        text = yaml.dump(d, Dumper=_Dumper, sort_keys=False, default_flow_style=None, width=1000)
+        if header:
+            text = "".join(f"# {line}".rstrip() + "\n" for line in header.splitlines()) + text
+        path.write_text(text)
+        return path
+
+    @classmethod
+    def from_dict(cls, d: Any, source: str = "<dict>", check_path: bool = True) -> Scenario:
+        """Parse and validate a dict in the file schema.
+
+        Raises :class:`ScenarioError` naming ``source`` and the offending field.
+        ``check_path=False`` skips the (planner-based) reachability check, for callers that
+        have just done it themselves.
+        """
+        p = _Parser(source)
+        if d is None:
+            p.fail(None, "is empty (expected a mapping with size, start, goal, obstacles)")
+        if not isinstance(d, Mapping):
+            p.fail(None, f"top level must be a mapping, got {type(d).__name__}")
+        p.keys(d, _TOP_KEYS, _REQUIRED_TOP_KEYS, None)
+
+        name = d.get("name")
+        if name is not None and not isinstance(name, str):
+            p.fail("name", f"must be a string, got {type(name).__name__} {name!r}")
+
+        size = p.point(d["size"], "size")
+        for axis, label in ((0, "size[0]"), (1, "size[1]")):
+            if size[axis] <= 0.0:
+                p.fail(label, f"must be > 0, got {_fmt(size[axis])}")
+        start = p.point(d["start"], "start")
+        goal = p.point(d["goal"], "goal")
+        goal_radius = p.positive(d["goal_radius"], "goal_radius") if "goal_radius" in d else 0.5
+        safety = p.non_negative(d["safety_radius"], "safety_radius") if "safety_radius" in d else 0.0
+
+        raw_obstacles = d.get("obstacles")
+        if raw_obstacles is None:
+            raw_obstacles = []
+        if not isinstance(raw_obstacles, (list, tuple)):
+            p.fail("obstacles", f"must be a list, got {type(raw_obstacles).__name__}")
+        obstacles = tuple(p.obstacle(o, f"obstacles[{i}]") for i, o in enumerate(raw_obstacles))
+
+        scenario = cls(
+            size=size,
+            start=start,
+            goal=goal,
+            obstacles=obstacles,
+            goal_radius=goal_radius,
+            safety_radius=safety,
+            name=name,
+        )
+        scenario.validate(source=source, check_path=check_path)
+        return scenario
+
+    @classmethod
+    def from_yaml(cls, path: str | Path, check_path: bool = True) -> Scenario:
+        """Load and validate a scenario file; errors name the file."""
+        source = str(path)
+        try:
+            text = Path(path).read_text()
+        except OSError as e:
+            raise ScenarioError(f"cannot read file ({e.strerror or e})", source=source) from e
+        try:
+            data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 (a SafeLoader subclass)
+        except yaml.YAMLError as e:
+            raise ScenarioError(f"invalid YAML: {e}", source=source) from e
+        return cls.from_dict(data, source=source, check_path=check_path)
+
+    # -- geometric validation -----------------------------------------------------------
+
+    def validate(self, source: str = "<scenario>", check_path: bool = True) -> Scenario:
+        """Geometric checks that need the whole map; returns ``self`` when valid.
+
+        The obstacle geometry is the planner's own (conservative circle polygons, mitred
+        inflation by ``safety_radius`` plus the planner's tolerance), so anything accepted
+        here is something the planner can solve: no disagreement between the two.
+        """
+        from usv_torchrl.planning.shortest_path import NoPathError, obstacle_geometries, path_exists
+
+        p = _Parser(source)
+        w, h = self.size
+        if w <= 0 or h <= 0:
+            p.fail("size", f"must be > 0, got {list(self.size)}")
+        if self.goal_radius <= 0:
+            p.fail("goal_radius", f"must be > 0, got {_fmt(self.goal_radius)}")
+        if self.safety_radius < 0:
+            p.fail("safety_radius", f"must be >= 0, got {_fmt(self.safety_radius)}")
+        for label, pt in (("start", self.start), ("goal", self.goal)):
+            if not (0.0 <= pt[0] <= w and 0.0 <= pt[1] <= h):
+                p.fail(
+                    label,
+                    f"{_fmt_pt(pt)} lies outside the water [0, {_fmt(w)}] x [0, {_fmt(h)}]",
+                )
+        gap = math.dist(self.start, self.goal)
+        if gap <= self.goal_radius:
+            p.fail(
+                "goal",
+                f"{_fmt_pt(self.goal)} is within goal_radius {_fmt(self.goal_radius)} of the "
+                f"start {_fmt_pt(self.start)} (distance {gap:.3g}): nothing to plan",
+            )
+        geoms = obstacle_geometries(self)
+        infl = (
+            f" inflated by safety_radius {_fmt(self.safety_radius)}"
+            if self.safety_radius > 0
+            else ""
+        )
+        for label, pt in (("start", self.start), ("goal", self.goal)):
+            point = Point(pt)
+            for i, g in enumerate(geoms):
+                if g.intersects(point):
+                    p.fail(
+                        label,
+                        f"{_fmt_pt(pt)} lies inside (or on the edge of) obstacles[{i}] "
+                        f"({self.obstacles[i].kind}){infl}",
+                    )
+        if check_path and not path_exists(self):
+            raise NoPathError(
+                f"no collision-free path from start {_fmt_pt(self.start)} to goal "
+                f"{_fmt_pt(self.goal)}: the obstacles{infl} cut the goal off from the start",
+                source=source,
+            )
+        return self
