@@ -16,7 +16,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-import shapely
 from shapely.geometry import LineString, Point
 
 from usv_torchrl.planning import shortest_path

@@ -16,7 +16,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from usv_torchrl.envs.geometry import ObstacleTensors, point_segment_distance
+from usv_torchrl.envs.geometry import ObstacleTensors
 from usv_torchrl.envs.kinematics import KinematicLimits, integrate, wrap_angle
 from usv_torchrl.envs.rewards import REWARD_TERMS, RewardConfig, reward_terms
 from usv_torchrl.scenario import Scenario
@@ -154,10 +154,11 @@ class USVEnv(EnvBase):
     and a ``valid`` flag. Slots with no obstacle (fewer than K, or beyond ``sensor_range``) hold
     the sentinel ``(0, 0, padding_clearance / obs_scale, 0)``. See ``OBSERVATION_FIELDS``.
 
-    Episodes end when the step's segment comes within ``goal_radius`` of the goal (terminated,
-    ``success``), when the segment touches an obstacle or the end point leaves the water
-    (terminated, ``collision``; a step that does both counts as a collision), or after
-    ``max_steps`` (truncated).
+    Episodes end when the step's segment enters the goal disk (``goal_radius``; terminated,
+    ``success``; the step is cut at the entry point, where the boat stops), when the segment
+    touches an obstacle or its end point leaves the water (terminated, ``collision``; checked on
+    the cut segment, so a hit before the goal counts as a collision), or after ``max_steps``
+    (truncated).
     """
 
     batch_locked = True
@@ -343,7 +344,8 @@ class USVEnv(EnvBase):
             obstacles = self._obstacles if rows is None or not self._per_boat_maps else self._obstacles.index_maps(rows)
             off = obstacles.nearest_offsets(p, idx, clear)
             valid = torch.isfinite(clear)
-            off_body = _body_frame(off, cos, sin) * valid.unsqueeze(-1)
+            # where, not a product: an absent slot's offset can be NaN (inf / inf with a safety radius).
+            off_body = torch.where(valid.unsqueeze(-1), _body_frame(off, cos, sin), 0.0)
             clear = torch.where(valid, clear, cfg.padding_clearance)
             block = torch.cat(
                 (off_body * scale, (clear * scale).unsqueeze(-1), valid.unsqueeze(-1).to(sd.dtype)), dim=-1
@@ -429,13 +431,18 @@ class USVEnv(EnvBase):
         (p1, heading, speed, omega, dpsi, forward) = integrate(
             self.limits, tensordict.get("action"), p0, self._heading, self._speed, self._angular_velocity
         )
+        # The episode ends the moment the boat enters the goal disk: cut the step there, so that
+        # a boat arriving at a goal on the edge of the water (the paper's corner start, for the
+        # backward search) is not counted as leaving the water after it arrived.
+        reached, p1 = self._goal_entry(p0, p1, goal)
+        forward = torch.where(reached, (p1 - p0).norm(dim=-1), forward)
         sd1 = self._obstacles.signed_distance(p1)
         self._position, self._heading, self._speed, self._angular_velocity = p1, heading, speed, omega
         obs, min_clearance = self._observe(sd1)
         size = self._pool_size[self._map_index] if self._per_boat_maps else self._pool_size[:1]
         outside = ((p1 < 0) | (p1 > size)).any(-1)
         hit = self._obstacles.swept_hits(p0, p1, self._clearance, sd1, forward, end_hit=min_clearance <= 0) | outside
-        reached = (point_segment_distance(goal, p0, p1) <= self.goal_radius) & ~hit
+        reached = reached & ~hit
         self._clearance = sd1
         self._steps = self._steps + 1
         terminated = hit | reached
@@ -461,12 +468,45 @@ class USVEnv(EnvBase):
         out["done"] = (terminated | truncated).unsqueeze(-1)
         return TensorDict(out, batch_size=self.batch_size, device=self.device)
 
+    def _goal_entry(self, p0: torch.Tensor, p1: torch.Tensor, goal: torch.Tensor):
+        """Whether segment ``p0 -> p1`` enters the goal disk, and the end point cut at the entry."""
+        d = p1 - p0
+        f = p0 - goal
+        a = (d * d).sum(-1).clamp_min(1e-12)
+        b = 2.0 * (d * f).sum(-1)
+        c = (f * f).sum(-1) - self.goal_radius**2
+        disc = b * b - 4.0 * a * c
+        t = (-b - disc.clamp_min(0.0).sqrt()) / (2.0 * a)
+        reached = (disc >= 0) & (t <= 1.0) & ((t >= 0.0) | (c <= 0))
+        t = t.clamp(0.0, 1.0)
+        p_entry = p0 + t.unsqueeze(-1) * d
+        return reached, torch.where(reached.unsqueeze(-1), p_entry, p1)
+
     def _set_seed(self, seed: int | None) -> None:
         if seed is None:
             seed = int(torch.empty((), dtype=torch.int64).random_().item())
         self._rng.manual_seed(int(seed))
 
     # ------------------------------------------------------------------ extras
+    _SIM_STATE = (
+        "_position", "_heading", "_speed", "_angular_velocity", "_steps", "_clearance",
+        "_goal_distance", "_start", "_goal", "_map_index", "_direction",
+    )
+
+    def get_sim_state(self) -> dict[str, torch.Tensor]:
+        """Every tensor of the simulation state (boats, maps, RNG), for checkpoints."""
+        state = {k: getattr(self, k).clone() for k in self._SIM_STATE}
+        state["_rng"] = self._rng.get_state()
+        return state
+
+    def set_sim_state(self, state: dict[str, torch.Tensor]) -> None:
+        """Restore a state from ``get_sim_state`` (same batch size and maps)."""
+        for k in self._SIM_STATE:
+            setattr(self, k, state[k].to(self.device).clone())
+        self._rng.set_state(state["_rng"])
+        if self._per_boat_maps:
+            self._obstacles = self._pool.index_maps(self._map_index)
+
     def options(self) -> dict[str, Any]:
         """The options this environment was built with (round-trips through ``USVEnv(**options)``)."""
         return asdict(self.config)

@@ -11,6 +11,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib.patches as mpatches
+import numpy as np
+import shapely
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
@@ -37,12 +39,19 @@ def _obstacle_patch(obstacle, **kw):
     raise TypeError(f"not an obstacle: {obstacle!r}")
 
 
-def _inflated_patch(obstacle, inflate: float, **kw):
-    """Outline of the obstacle grown by the boat's safety radius (what the boat must avoid)."""
-    if isinstance(obstacle, Circle):
-        return mpatches.Circle(obstacle.center, obstacle.radius + inflate, **kw)
-    ring = obstacle.to_shapely(inflate=inflate).exterior.coords
-    return mpatches.Polygon(list(ring), closed=True, **kw)
+def _clearance_region(scenario: Scenario):
+    """Where the boat's centre must not go: obstacles grown (round joins) by safety_radius.
+
+    Drawn as the exact Minkowski sum (circles as circles) for the reader; the planner uses
+    a slightly larger conservative polygon version of it.
+    """
+    shapes = []
+    for o in scenario.obstacles:
+        if isinstance(o, Circle):
+            shapes.append(shapely.Point(o.center).buffer(o.radius + scenario.safety_radius, 32))
+        else:
+            shapes.append(o.to_shapely().buffer(scenario.safety_radius, 32))
+    return shapely.unary_union(shapes)
 
 
 def draw_scenario(ax, scenario: Scenario, show_reference: bool = True):
@@ -60,21 +69,16 @@ def draw_scenario(ax, scenario: Scenario, show_reference: bool = True):
         patch = _obstacle_patch(o, facecolor=OBSTACLE_COLOR, edgecolor="#283747", lw=0.6, zorder=2)
         ax.add_patch(patch)
         patch.set_clip_path(water)
-    if scenario.safety_radius > 0:
-        for i, o in enumerate(scenario.obstacles):
-            patch = _inflated_patch(
-                o,
-                scenario.safety_radius,
-                fill=False,
-                edgecolor=INFLATED_COLOR,
-                ls="--",
-                lw=0.7,
-                zorder=2,
-                label=f"safety radius {scenario.safety_radius:g} m" if i == 0 else None,
-            )
-            ax.add_patch(patch)
-            patch.set_clip_path(water)
-
+    if scenario.safety_radius > 0 and scenario.obstacles:
+        label = f"safety radius {scenario.safety_radius:g} m"
+        for part in shapely.get_parts(_clearance_region(scenario)):
+            for ring in (part.exterior, *part.interiors):
+                (line,) = ax.plot(
+                    *np.asarray(ring.coords).T, color=INFLATED_COLOR, ls="--", lw=0.8,
+                    zorder=2, label=label,
+                )
+                line.set_clip_path(water)
+                label = None
     reference = None
     if show_reference:
         from usv_torchrl.planning.shortest_path import NoPathError, shortest_path
@@ -124,7 +128,7 @@ def render_scenario(
     elif show_reference:
         title += ": no collision-free path"
     ax.set_title(title, fontsize=10)
-    ax.legend(loc="upper left", fontsize=7, framealpha=0.85)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=4, fontsize=8, frameon=False)
     fig.tight_layout()
     out = Path(out)
     fig.savefig(out, dpi=dpi)

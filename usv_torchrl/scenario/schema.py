@@ -358,9 +358,9 @@ class _Parser:
                     else f"vertex {i - 1}"
                 )
                 self.fail(f"{field}[{i}]", f"vertex {_fmt_pt(verts[i])} repeats {what}")
-        shape = ShapelyPolygon(verts)
-        if shape.area <= 0.0:
+        if shapely.MultiPoint(verts).convex_hull.area <= 0.0:
             self.fail(field, "is degenerate (zero area: all vertices on one line)")
+        shape = ShapelyPolygon(verts)
         if not LinearRing(verts).is_simple or not shape.is_valid:
             self.fail(field, f"is not a simple polygon ({explain_validity(shape)})")
         return Polygon(vertices=verts)

@@ -1,0 +1,23 @@
+# Default experiment: the paper's improved DDPG on its 20x20 map.
+# Every key is validated against the dataclass schema in usv_torchrl/config.py.
+defaults:
+  - base_config
+  - scenario: paper_20x20
+  - algo: improved_ddpg
+  - _self_
+
+seed: 0
+episodes: 400
+threads: 1
+
+hydra:
+  run:
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${algo.name}_${scenario.name}_s${seed}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.override_dirname}
+  job:
+    chdir: false
+    config:
+      override_dirname:
+        exclude_keys: [resume, progress, threads]

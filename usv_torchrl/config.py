@@ -1,0 +1,150 @@
+"""Structured (dataclass) schema of the Hydra configuration.
+
+Registered in Hydra's ConfigStore as ``base_config``; ``conf/config.yaml`` extends it, so a typo
+in a key or a wrong type fails at start with Hydra's own message (e.g.
+``Key 'tua' not in 'AlgoConfig'``) instead of somewhere in the middle of a run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
+
+
+@dataclass
+class NoiseConfig:
+    """Exploration noise (paper Eq. 12): variance ``max(scale^2 d / (d + t), floor^2)`` at step t."""
+
+    schedule: str = "inverse_step"  # inverse_step | constant | ou
+    scale: float = 0.5
+    floor: float = 0.05
+    decay_steps: float = 100.0  # t counts vectorized env steps (one per boat-batch step)
+    ou_theta: float = 0.15
+    ou_sigma: float = 0.2
+
+
+@dataclass
+class PERConfig:
+    """Prioritized replay (paper Eq. 10-11). ``alpha = 0`` is uniform replay."""
+
+    alpha: float = 0.6
+    beta: float = 0.4
+    beta_end: float = 1.0  # beta is annealed linearly to this over the run
+    eps: float = 1e-6
+
+
+@dataclass
+class AlgoConfig:
+    name: str = "improved_ddpg"
+    label: str = "Improved DDPG"
+    collectors: int = 2  # 2: bidirectional search (start->goal and goal->start); 1: start only
+    actor_hidden: list[int] = field(default_factory=lambda: [256, 256])
+    critic_hidden: list[int] = field(default_factory=lambda: [256, 256])
+    activation: str = "relu"
+    actor_lr: float = 1e-3
+    critic_lr: float = 1e-3
+    weight_decay: float = 0.0
+    gamma: float = 0.99
+    tau: float = 0.005
+    batch_size: int = 256
+    buffer_size: int = 200_000
+    warmup_frames: int = 2_000  # random-policy frames before the first update
+    updates_per_frame: float = 0.25  # gradient updates per collected frame (UTD ratio)
+    max_grad_norm: Optional[float] = None
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    per: PERConfig = field(default_factory=PERConfig)
+
+
+@dataclass
+class EnvConfig:
+    """Options of ``USVEnv`` (see ``usv_torchrl.envs.USVEnvConfig``) plus the batch layout."""
+
+    num_envs: int = 16  # boats per collector
+    steps_per_batch: int = 8  # env steps per collector batch (frames_per_batch = num_envs * steps)
+    dt: float = 1.0
+    min_speed: float = 0.0
+    max_speed: float = 1.0
+    max_acceleration: float = 0.8
+    max_angular_acceleration_deg: float = 20.0
+    max_angular_velocity_deg: float = 20.0
+    max_heading_change_deg: float = 30.0
+    reward: str = "paper"
+    goal_reward: float = 10.0
+    collision_penalty: float = -5.0
+    distance_weight: float = 10.0
+    near_obstacle_penalty: float = -1.0
+    near_obstacle_threshold: float = 0.16666666666666666
+    heading_weight: float = 5.0
+    step_cost: float = -0.1
+    sparse_goal_reward: float = 5.0
+    sparse_collision_penalty: float = -2.0
+    max_steps: int = 200
+    initial_heading: Any = "goal"
+    initial_heading_noise_deg: float = 0.0
+    k_nearest: Optional[int] = 5  # null: all obstacles (no region restriction)
+    sensor_range: float = float("inf")
+    obs_scale: float = 10.0
+    padding_clearance: float = 30.0
+
+
+@dataclass
+class EvalConfig:
+    interval_episodes: int = 50  # greedy evaluation every this many training episodes
+    meet_radius: float = 1.0  # forward and backward greedy paths join within this distance (m)
+    max_steps: Optional[int] = None  # default: env.max_steps
+
+
+@dataclass
+class CheckpointConfig:
+    interval_episodes: int = 200
+    save_buffer: bool = False
+
+
+@dataclass
+class TrainConfig:
+    scenario: Any = MISSING  # a scenario mapping (conf/scenario/*.yaml)
+    scenario_file: Optional[str] = None  # any user scenario file; overrides `scenario`
+    algo: AlgoConfig = field(default_factory=AlgoConfig)
+    env: EnvConfig = field(default_factory=EnvConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    checkpoint: CheckpointConfig = field(default_factory=CheckpointConfig)
+    seed: int = 0
+    device: str = "cpu"
+    episodes: int = 400  # training episodes (both collectors, after warm-up)
+    frames: Optional[int] = None  # optional frame budget; the run stops at whichever comes first
+    logger: str = "csv"  # csv | tensorboard | none
+    progress: bool = True  # progress bar (off automatically when CI=true)
+    threads: Optional[int] = None  # torch threads (default: torch's choice)
+    resume: Optional[str] = None  # a run directory or checkpoint to continue
+    run_dir: Optional[str] = None  # default: Hydra's output directory
+
+
+@dataclass
+class EvaluateConfig:
+    checkpoint: str = MISSING  # a checkpoint .pt (or a run directory holding checkpoints/last.pt)
+    scenario_file: Optional[str] = None  # default: the scenario the checkpoint was trained on
+    scenario_dir: Optional[str] = None  # evaluate on every *.yaml in this directory
+    meet_radius: Optional[float] = None
+    max_steps: Optional[int] = None
+    device: str = "cpu"
+    out_dir: Optional[str] = None  # default: Hydra's output directory
+
+
+def register_configs() -> None:
+    cs = ConfigStore.instance()
+    cs.store(name="base_config", node=TrainConfig)
+    cs.store(name="base_evaluate", node=EvaluateConfig)
+
+
+ENV_RUNTIME_KEYS = ("num_envs", "steps_per_batch")
+
+
+def env_options(env_cfg) -> dict:
+    """The ``USVEnv`` keyword options from an ``EnvConfig`` (or its DictConfig)."""
+    from omegaconf import OmegaConf
+
+    d = OmegaConf.to_container(env_cfg, resolve=True) if not isinstance(env_cfg, dict) else dict(env_cfg)
+    return {k: v for k, v in d.items() if k not in ENV_RUNTIME_KEYS}

@@ -1,0 +1,345 @@
+"""Train the improved DDPG of Hua et al. (2024) on a USV scenario.
+
+    python -m usv_torchrl.train                                   # paper_20x20, improved_ddpg
+    python -m usv_torchrl.train scenario=map_15x15_50 episodes=600
+    python -m usv_torchrl.train scenario_file=my_map.yaml
+    python -m usv_torchrl.train -m seed=0,1,2 algo.tau=0.005,0.009
+    python -m usv_torchrl.train resume=outputs/2026-12-14/10-00-00   # continue an interrupted run
+
+Two in-process collectors (boats from the start and from the goal) run one shared exploration
+policy and feed one prioritized replay buffer; DDPGLoss with soft target updates learns from
+it. The last line of stdout is the final evaluation's JSON (as ``usv_torchrl.evaluate`` prints it).
+Files of a run (under its Hydra output directory): see README "Outputs of a run".
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import hydra
+import torch
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from usv_torchrl.agents import get_noise_module
+from usv_torchrl.config import env_options, register_configs
+from usv_torchrl.envs.rewards import REWARD_TERMS
+from usv_torchrl.evaluation.convergence import convergence_report
+from usv_torchrl.evaluation.greedy import greedy_evaluation
+from usv_torchrl.planning import shortest_path
+from usv_torchrl.training.checkpoint import (
+    load_checkpoint, rng_state, save_checkpoint, seed_everything, set_rng_state,
+)
+from usv_torchrl.training.episodes import EpisodeTracker
+from usv_torchrl.training.factories import (
+    CONF_DIR, load_scenario, make_collectors, make_ddpg_agent, make_environment, make_exploration,
+    make_logger, make_loss_module, make_optimizer, make_replay_buffer,
+)
+from usv_torchrl.training.loss import update_step
+from usv_torchrl.training.replay import anneal_beta
+
+EPISODE_FIELDS = (
+    ["episode", "phase", "direction", "return", "steps", "success", "collision"]
+    + [f"term_{k}" for k in REWARD_TERMS]
+    + ["frames", "updates", "wall_time"]
+)
+EVAL_FIELDS = ["episode", "frames", "updates", "wall_time", "success", "mode", "path_length", "path_ratio",
+               "min_clearance", "max_heading_change_deg"]
+# Keys the buffer keeps (the rest of a batch is bookkeeping for the logs).
+BUFFER_KEYS = ["observation", "action", "direction", ("next", "observation"), ("next", "reward"),
+               ("next", "done"), ("next", "terminated")]
+
+
+RESUME_OVERRIDABLE = ("episodes", "frames", "progress", "logger", "threads")
+
+
+def _overridden(key: str, cfg: DictConfig, saved: DictConfig) -> bool:
+    """Whether ``key=...`` was given on this job's command line (from Python: whether it differs)."""
+    try:
+        overrides = HydraConfig.get().overrides.task
+    except ValueError:  # not under a Hydra app (train() called from Python)
+        return cfg.get(key) != saved.get(key)
+    return any(o.split("=", 1)[0].lstrip("+~") == key for o in overrides)
+
+
+class _Stop(Exception):
+    """Raised by the SIGTERM handler so that a killed run saves its checkpoint first."""
+
+
+def _progress_enabled(cfg: DictConfig) -> bool:
+    return bool(cfg.progress) and os.environ.get("CI", "").lower() not in ("1", "true")
+
+
+def _append_csv(path: Path, fields: list[str], rows: list[dict]) -> None:
+    new = not path.exists()
+    with path.open("a", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
+        if new:
+            w.writeheader()
+        w.writerows(rows)
+
+
+def _read_csv(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def write_figures(run_dir: Path, scenario, result, episode_rows: list[dict]) -> dict[str, str]:
+    """The paper's figures for this run: Fig. 9 (path), 10 (steering, distance), 11 (X, Y), 12 (returns)."""
+    import numpy as np
+
+    from usv_torchrl.plotting import (
+        plot_path_on_map, plot_return_curve, plot_steering_and_distance, plot_xy_per_step,
+    )
+
+    fig_dir = run_dir / "figures"
+    out = {}
+    paths = {f"planned ({result.metrics['mode']})": result.path.points}
+    if result.metrics["mode"] == "joined":
+        paths["forward boat"] = result.forward
+        paths["backward boat"] = result.backward
+    out["path"] = str(plot_path_on_map(scenario, paths, fig_dir / "path.png", title=scenario.name))
+    out["steering"] = str(plot_steering_and_distance(result.path.points, fig_dir / "steering_distance.png"))
+    out["xy"] = str(plot_xy_per_step(result.path.points, fig_dir / "xy_per_step.png"))
+    train_rows = [r for r in episode_rows if r["phase"] == "train"]
+    if train_rows:
+        ep = np.array([int(r["episode"]) for r in train_rows])
+        ret = np.array([float(r["return"]) for r in train_rows])
+        out["returns"] = str(plot_return_curve(ep, ret, fig_dir / "returns.png", window=50))
+    return out
+
+
+def train(cfg: DictConfig) -> dict[str, Any]:
+    """Run one training job; returns the final evaluation metrics (plus ``convergence``)."""
+    # ---------------------------------------------------------------- setup
+    resume_state = load_checkpoint(cfg.resume) if cfg.resume else None
+    if resume_state is not None:
+        # Continue in the original run directory with the original config (the curve continues).
+        # Run-length and display settings given on the command line still apply.
+        run_dir = Path(resume_state["run_dir"])
+        saved = OmegaConf.create(resume_state["config"])
+        for key in RESUME_OVERRIDABLE:
+            if _overridden(key, cfg, saved):
+                saved[key] = cfg[key]
+        saved.resume = cfg.resume
+        cfg = saved
+    else:
+        run_dir = Path(cfg.run_dir) if cfg.run_dir else Path(HydraConfig.get().runtime.output_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    if cfg.threads:
+        torch.set_num_threads(int(cfg.threads))
+    seed_everything(int(cfg.seed))
+    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+
+    scenario = load_scenario(cfg)
+    reference_length, _ = shortest_path(scenario)
+    directions = ["forward", "backward"][: int(cfg.algo.collectors)]
+    envs = [make_environment(cfg, scenario, direction=d) for d in directions]
+    for i, env in enumerate(envs):
+        env.set_seed(int(cfg.seed) * 1000 + i)
+    actor, critic = make_ddpg_agent(cfg, envs[0])
+    policy = make_exploration(cfg, actor, envs[0])
+    noise = get_noise_module(policy)
+    collectors = make_collectors(cfg, policy, scenario, envs=envs)
+    buffer = make_replay_buffer(cfg)
+    loss, target_updater = make_loss_module(cfg, actor, critic)
+    actor_opt, critic_opt = make_optimizer(cfg, loss)
+    logger = make_logger(cfg, run_dir)
+    trackers = [EpisodeTracker(env.batch_size[0], cfg.device) for env in envs]
+    eval_options = env_options(cfg.env) | {"shaping_gamma": float(cfg.algo.gamma)}
+
+    counters = {"frames": 0, "updates": 0, "episodes": 0, "train_episodes": 0, "warmup_episodes": 0,
+                "batches": 0, "wall_time": 0.0, "update_debt": 0.0, "next_eval": int(cfg.eval.interval_episodes),
+                "next_checkpoint": int(cfg.checkpoint.interval_episodes)}
+    episodes_csv, evals_csv = run_dir / "episodes.csv", run_dir / "evals.csv"
+    if resume_state is not None:
+        loss.load_state_dict(resume_state["loss"])
+        actor_opt.load_state_dict(resume_state["actor_opt"])
+        critic_opt.load_state_dict(resume_state["critic_opt"])
+        noise.load_state_dict(resume_state["noise"])
+        counters.update(resume_state["counters"])
+        if resume_state.get("buffer") is not None:
+            buffer.load_state_dict(resume_state["buffer"])
+        for env, coll, tracker, st in zip(envs, collectors, trackers, resume_state["collectors"]):
+            coll.load_state_dict(st["collector"], strict=False)
+            env.set_sim_state(st["env"])
+            coll._carrier = st["carrier"]  # the in-flight observation (not in Collector.state_dict)
+            tracker.load_state_dict(st["tracker"])
+        set_rng_state(resume_state["rng"])
+        # Rows written after the checkpoint belong to the lost segment: cut them so the curve continues.
+        for path, key in ((episodes_csv, "episodes"), (evals_csv, None)):
+            rows = _read_csv(path)
+            keep = [r for r in rows if (int(r["episode"]) < counters["episodes"] if key else int(r["frames"]) <= counters["frames"])]
+            if path.exists():
+                path.unlink()
+            if keep:
+                _append_csv(path, EPISODE_FIELDS if key else EVAL_FIELDS, keep)
+    elif episodes_csv.exists() or evals_csv.exists():
+        raise FileExistsError(f"{run_dir} already holds a run; pass resume={run_dir} to continue it")
+
+    def checkpoint(tag: str = "last") -> Path:
+        state = {
+            "run_dir": str(run_dir),
+            "config": OmegaConf.to_container(cfg, resolve=True),
+            "observation_dim": envs[0].observation_dim,
+            "env_options": eval_options,
+            "scenario": scenario.to_dict(),
+            "actor": actor.state_dict(),
+            "loss": loss.state_dict(),
+            "actor_opt": actor_opt.state_dict(),
+            "critic_opt": critic_opt.state_dict(),
+            "noise": noise.state_dict(),
+            "counters": dict(counters),
+            "rng": rng_state(),
+            "collectors": [
+                {"collector": c.state_dict(), "env": e.get_sim_state(), "carrier": c._carrier.clone(),
+                 "tracker": t.state_dict()}
+                for c, e, t in zip(collectors, envs, trackers)
+            ],
+            "buffer": buffer.state_dict() if cfg.checkpoint.save_buffer else None,
+        }
+        return save_checkpoint(run_dir / "checkpoints" / f"{tag}.pt", state)
+
+    def evaluate_now():
+        result = greedy_evaluation(actor, scenario, eval_options, cfg.eval.meet_radius, cfg.eval.max_steps, cfg.device)
+        row = dict(result.metrics, episode=counters["train_episodes"], frames=counters["frames"],
+                   updates=counters["updates"], wall_time=round(counters["wall_time"], 3))
+        _append_csv(evals_csv, EVAL_FIELDS, [row])
+        if logger is not None:
+            for k in ("success", "path_length", "path_ratio", "min_clearance", "max_heading_change_deg"):
+                if isinstance(row.get(k), (int, float)) and row[k] is not None:
+                    logger.log_scalar(f"eval/{k}", float(row[k]), step=counters["frames"])
+        return result
+
+    # ---------------------------------------------------------------- training loop
+    progress = None
+    if _progress_enabled(cfg):
+        from tqdm import tqdm
+
+        progress = tqdm(total=int(cfg.episodes), initial=min(counters["train_episodes"], int(cfg.episodes)),
+                        desc="episodes", unit="ep", dynamic_ncols=True)
+    recent: list[dict] = []
+    frames_per_batch = sum(int(cfg.env.num_envs) * int(cfg.env.steps_per_batch) for _ in envs)
+    frame_budget = int(cfg.frames) if cfg.frames else math.inf
+    previous_handler = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(_Stop()))
+    iterators = [iter(c) for c in collectors]
+    t_start = time.perf_counter() - counters["wall_time"]
+    try:
+        while counters["train_episodes"] < int(cfg.episodes) and counters["frames"] < frame_budget:
+            learning = counters["frames"] >= int(cfg.algo.warmup_frames)
+            rows = []
+            for it, tracker in zip(iterators, trackers):
+                batch = next(it)  # [num_envs, steps_per_batch]
+                buffer.extend(batch.select(*BUFFER_KEYS).reshape(-1))
+                rows += tracker.update(batch)
+            counters["frames"] += frames_per_batch
+            counters["batches"] += 1
+            noise.step(int(cfg.env.steps_per_batch))
+
+            metrics: dict[str, float] = {}
+            if learning and len(buffer) >= int(cfg.algo.batch_size):
+                counters["update_debt"] += float(cfg.algo.updates_per_frame) * frames_per_batch
+                progress_frac = counters["train_episodes"] / max(int(cfg.episodes), 1)
+                anneal_beta(buffer, cfg.algo.per.beta, cfg.algo.per.beta_end, progress_frac)
+                while counters["update_debt"] >= 1.0:
+                    sample = buffer.sample()
+                    metrics = update_step(loss, actor_opt, critic_opt, target_updater, sample, buffer,
+                                          cfg.algo.max_grad_norm)
+                    counters["updates"] += 1
+                    counters["update_debt"] -= 1.0
+            counters["wall_time"] = time.perf_counter() - t_start
+
+            for r in rows:
+                phase = "train" if learning else "warmup"
+                r.update(episode=counters["episodes"], phase=phase, frames=counters["frames"],
+                         updates=counters["updates"], wall_time=round(counters["wall_time"], 3))
+                counters["episodes"] += 1
+                counters["train_episodes" if learning else "warmup_episodes"] += 1
+            if rows:
+                _append_csv(episodes_csv, EPISODE_FIELDS, rows)
+                recent = (recent + rows)[-100:]
+            if logger is not None and (rows or metrics):
+                step = counters["frames"]
+                for r in rows:
+                    logger.log_scalar("train/episode_return", r["return"], step=step)
+                for k, v in metrics.items():
+                    logger.log_scalar(f"train/{k}", v, step=step)
+                logger.log_scalar("train/noise_sigma", float(noise.sigma.reshape(-1)[0]), step=step)
+
+            if counters["train_episodes"] >= counters["next_eval"]:
+                evaluate_now()
+                counters["next_eval"] += int(cfg.eval.interval_episodes)
+            if counters["train_episodes"] >= counters["next_checkpoint"]:
+                checkpoint()
+                counters["next_checkpoint"] += int(cfg.checkpoint.interval_episodes)
+            if progress is not None:
+                progress.n = min(counters["train_episodes"], int(cfg.episodes))
+                if recent:
+                    progress.set_postfix(
+                        fps=f"{counters['frames'] / max(counters['wall_time'], 1e-9):.0f}",
+                        ret=f"{sum(r['return'] for r in recent) / len(recent):.1f}",
+                        succ=f"{sum(r['success'] for r in recent) / len(recent):.2f}",
+                        upd=counters["updates"],
+                    )
+                progress.refresh()
+    except (KeyboardInterrupt, _Stop):
+        counters["wall_time"] = time.perf_counter() - t_start
+        path = checkpoint()
+        for c in collectors:
+            c.shutdown()
+        print(f"interrupted: checkpoint written to {path}; continue with resume={run_dir}", file=sys.stderr)
+        raise SystemExit(130)
+    finally:
+        signal.signal(signal.SIGTERM, previous_handler)
+        if progress is not None:
+            progress.close()
+
+    # ---------------------------------------------------------------- final evaluation
+    result = evaluate_now()
+    checkpoint()
+    for c in collectors:
+        c.shutdown()
+    episode_rows = _read_csv(episodes_csv)
+    eval_rows = _read_csv(evals_csv)
+    convergence = convergence_report(episode_rows, eval_rows)
+    final = dict(result.metrics)
+    final.update(
+        algo=cfg.algo.name, seed=int(cfg.seed), episodes=counters["train_episodes"],
+        warmup_episodes=counters["warmup_episodes"], frames=counters["frames"], updates=counters["updates"],
+        wall_time=round(counters["wall_time"], 2),
+    )
+    final["convergence"] = convergence
+    final["figures"] = write_figures(run_dir, scenario, result, episode_rows)
+    (run_dir / "eval.json").write_text(json.dumps(final, indent=2))
+    if logger is not None:
+        logger.log_hparams(OmegaConf.to_container(cfg, resolve=True))
+    return final
+
+
+register_configs()
+
+
+@hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
+def _hydra_main(cfg: DictConfig) -> float:
+    final = train(cfg)
+    print(json.dumps(final))
+    # The return value is what Hydra sweepers optimise: lower is better.
+    return float(final["path_ratio"]) if final.get("path_ratio") else float("inf")
+
+
+def main() -> None:
+    _hydra_main()
+
+
+if __name__ == "__main__":
+    main()

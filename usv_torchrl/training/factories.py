@@ -1,0 +1,168 @@
+"""Small factories that build every piece of a run from a config, usable without Hydra.
+
+In the style of TorchRL's ``sota-implementations/ddpg/utils.py``::
+
+    from usv_torchrl import (Scenario, make_environment, make_ddpg_agent, make_collectors,
+                             make_replay_buffer, make_loss_module, make_optimizer)
+    cfg = load_config(overrides=["env.num_envs=8"])           # or compose your own
+    scenario = Scenario.from_yaml("conf/scenario/paper_20x20.yaml")
+    actor, critic = make_ddpg_agent(cfg, scenario)
+    policy = make_exploration_policy_from_cfg(cfg, actor)
+    collectors = make_collectors(cfg, policy, scenario)        # forward (+ backward) boats
+    for batches in zip(*collectors): ...
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Sequence
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+from torchrl.collectors import Collector
+
+from usv_torchrl.config import env_options
+from usv_torchrl.envs.usv_env import USVEnv
+from usv_torchrl.scenario import Scenario
+
+CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+DIRECTIONS = ("forward", "backward")
+
+
+def load_config(config_name: str = "config", overrides: Sequence[str] = ()) -> DictConfig:
+    """Compose the Hydra config from ``conf/`` (as the CLI would) without running an app."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from usv_torchrl.config import register_configs
+
+    register_configs()
+    if GlobalHydra.instance().is_initialized():
+        GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose(config_name=config_name, overrides=list(overrides))
+
+
+def load_scenario(cfg: DictConfig) -> Scenario:
+    """The run's scenario: ``scenario_file`` if given, else the composed ``scenario`` group."""
+    if cfg.get("scenario_file"):
+        return Scenario.from_yaml(cfg.scenario_file)
+    data = OmegaConf.to_container(cfg.scenario, resolve=True)
+    name = data.get("name", "scenario") if isinstance(data, dict) else "scenario"
+    return Scenario.from_dict(data, source=f"conf/scenario/{name}.yaml")
+
+
+def make_environment(
+    cfg: DictConfig,
+    scenario: Scenario | Sequence[Scenario],
+    direction: str = "forward",
+    num_envs: int | None = None,
+    **overrides: Any,
+) -> USVEnv:
+    """A batched ``USVEnv`` with the run's env options (the potential shaping uses ``algo.gamma``)."""
+    options = env_options(cfg.env)
+    options["shaping_gamma"] = float(cfg.algo.gamma)
+    options["direction"] = direction
+    options.update(overrides)
+    n = int(num_envs if num_envs is not None else cfg.env.num_envs)
+    return USVEnv(scenario, batch_size=[n], device=cfg.device, **options)
+
+
+def make_ddpg_agent(cfg: DictConfig, env: USVEnv):
+    """Actor (tanh-bounded MLP) and critic Q(s, a) sized for ``env``."""
+    from usv_torchrl.agents import make_ddpg_agent as _make
+
+    return _make(
+        env.observation_dim,
+        env.action_spec,
+        actor_hidden=tuple(cfg.algo.actor_hidden),
+        critic_hidden=tuple(cfg.algo.critic_hidden),
+        activation=cfg.algo.activation,
+        device=cfg.device,
+    )
+
+
+def make_exploration(cfg: DictConfig, actor, env: USVEnv):
+    """The collectors' policy: actor + the configured exploration noise (``policy[-1]``)."""
+    from usv_torchrl.agents import make_exploration_policy
+
+    n = cfg.algo.noise
+    return make_exploration_policy(
+        actor, env.action_spec, schedule=n.schedule, scale=n.scale, floor=n.floor,
+        decay_steps=n.decay_steps, ou_theta=n.ou_theta, ou_sigma=n.ou_sigma,
+    )
+
+
+def make_collectors(cfg: DictConfig, policy, scenario: Scenario, envs: Sequence[USVEnv] | None = None) -> list[Collector]:
+    """One collector per search direction: boats from the start to the goal, and (with
+    ``algo.collectors: 2``) boats from the goal to the start. All share ``policy`` by reference,
+    so every gradient step is seen by both at once (in-process collectors: no weight copies).
+    """
+    k = int(cfg.algo.collectors)
+    if k not in (1, 2):
+        raise ValueError(f"algo.collectors must be 1 or 2, got {k}")
+    if envs is None:
+        envs = [make_environment(cfg, scenario, direction=d) for d in DIRECTIONS[:k]]
+    frames_per_batch = int(cfg.env.num_envs) * int(cfg.env.steps_per_batch)
+    warmup = int(cfg.algo.warmup_frames) // k
+    return [
+        Collector(
+            env,
+            policy,
+            frames_per_batch=frames_per_batch,
+            total_frames=-1,
+            init_random_frames=warmup if warmup > 0 else None,
+            auto_register_policy_transforms=False,
+            device=cfg.device,
+        )
+        for env in envs
+    ]
+
+
+def make_replay_buffer(cfg: DictConfig):
+    """The one prioritized buffer both collectors write into (``alpha = 0``: uniform)."""
+    from usv_torchrl.training.replay import make_replay_buffer as _make
+
+    p = cfg.algo.per
+    return _make(
+        size=int(cfg.algo.buffer_size), batch_size=int(cfg.algo.batch_size),
+        alpha=float(p.alpha), beta=float(p.beta), eps=float(p.eps), device=cfg.device,
+    )
+
+
+def make_loss_module(cfg: DictConfig, actor, critic):
+    """``DDPGLoss`` (target actor and critic, TD(0)) and its ``SoftUpdate(tau)``."""
+    from usv_torchrl.training.loss import make_loss_module as _make
+    from usv_torchrl.training.loss import make_target_updater
+
+    loss = _make(actor, critic, gamma=float(cfg.algo.gamma))
+    return loss, make_target_updater(loss, tau=float(cfg.algo.tau))
+
+
+def make_optimizer(cfg: DictConfig, loss):
+    """Adam for the actor and for the critic, over disjoint parameter sets."""
+    from usv_torchrl.training.loss import make_optimizers
+
+    return make_optimizers(loss, cfg.algo.actor_lr, cfg.algo.critic_lr, weight_decay=cfg.algo.weight_decay)
+
+
+def make_logger(cfg: DictConfig, run_dir: Path):
+    """A TorchRL logger writing under ``run_dir/logs`` (``logger: csv | tensorboard | none``)."""
+    from torchrl.record.loggers import CSVLogger
+
+    kind = cfg.logger
+    if kind == "none":
+        return None
+    if kind == "csv":
+        return CSVLogger(exp_name="logs", log_dir=str(run_dir))
+    if kind == "tensorboard":
+        try:
+            from torchrl.record.loggers import TensorboardLogger
+        except ImportError as err:  # pragma: no cover - depends on the extra
+            raise ValueError("logger=tensorboard needs `pip install -e .[tensorboard]`") from err
+        return TensorboardLogger(exp_name="logs", log_dir=str(run_dir))
+    raise ValueError(f"logger must be one of csv, tensorboard, none; got {kind!r}")
+
+
+def torch_device(cfg: DictConfig) -> torch.device:
+    return torch.device(cfg.device)
