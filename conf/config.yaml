@@ -7,7 +7,7 @@ defaults:
   - _self_
 
 seed: 0
-episodes: 400
+episodes: 1000
 threads: 1
 
 hydra:

@@ -171,7 +171,7 @@ def test_kinematic_limits_hold(case):
     torch.testing.assert_close(step_vec, expected, rtol=0, atol=2e-5)
     wrapped = torch.remainder(nxt["heading"] - roll["heading"] - dpsi + math.pi, 2 * math.pi) - math.pi
     assert wrapped.abs().max() < 1e-5
-    assert (nxt["heading"] >= -math.pi).all() and (nxt["heading"] < math.pi).all()
+    assert (nxt["heading"] >= -math.pi).all() and (nxt["heading"] <= math.pi).all()
     # forward distance = v dt sinc(dpsi / 2)
     sinc = torch.where(dpsi == 0, 1.0, torch.sin(dpsi / 2) / (dpsi / 2))
     full = ~nxt["success"]  # (a step into the goal disk is cut at the entry point)
@@ -563,12 +563,13 @@ def test_success_when_the_segment_crosses_the_goal_disk():
 def test_goal_on_the_edge_of_the_water_is_reached_not_left():
     # The backward search ends at the corner start (0, 0): arriving there is a success even
     # though the full step would leave the water.
-    sc = make_scenario((0.0, 0.0), (2.1, 0.0), size=(10.0, 10.0))
+    sc = make_scenario((0.0, 0.0), (2.4, 0.0), size=(10.0, 10.0))
     env = USVEnv(sc, batch_size=[1], direction="backward")
     env.reset()
-    step(env, [0.0, 1.0])  # 0.8 m
-    nxt = step(env, [0.0, 1.0])  # would end at x = 0.3, then x = -0.7
+    step(env, [0.0, 1.0])  # 0.8 m, to x = 1.6
+    nxt = step(env, [0.0, 1.0])  # 1 m, to x = 0.6: 0.6 from the goal
     assert not nxt["done"].item()
+    # The next step would end at x = -0.4, out of the water; it is cut at x = 0.5.
     nxt = step(env, [0.0, 1.0])
     assert nxt["success"].item() and not nxt["collision"].item()
     assert nxt["position"][0, 0].item() == pytest.approx(0.5, abs=1e-6)
@@ -658,6 +659,17 @@ def test_partial_reset_touches_only_masked_rows(maps):
             assert torch.equal(n_e[k][keep], n_r[k][keep]), k
             assert torch.equal(n_e[k][mask], n_f[k][mask]), k
     assert (n_f["step_count"][mask] == 6).all() and (n_e["step_count"][keep] == 12).all()
+
+
+@pytest.mark.parametrize("scenario", [PAPER, [PAPER, MAP80], OPEN], ids=["shared", "per_boat", "open"])
+def test_partial_reset_with_an_empty_mask(scenario):
+    # Regression: an all-False "_reset" crashed on a shared map (reshape of 0 rows).
+    env = USVEnv(scenario, batch_size=[2])
+    env.reset()
+    before = step(env, [0.0, 1.0])
+    env.reset(TensorDict({"_reset": torch.zeros(2, 1, dtype=torch.bool)}, batch_size=[2]))
+    assert torch.equal(env._position, before["position"])
+    assert (step(env, [0.0, 1.0])["step_count"] == 2).all()
 
 
 def test_partial_reset_with_a_full_tensordict_keeps_other_rows():

@@ -19,6 +19,20 @@ _EXPORTS = {
     "USVEnv": "usv_torchrl.envs",
     "USVEnvConfig": "usv_torchrl.envs",
     "USVGymEnv": "usv_torchrl.envs",
+    "load_config": "usv_torchrl.training.factories",
+    "load_scenario": "usv_torchrl.training.factories",
+    "make_environment": "usv_torchrl.training.factories",
+    "make_ddpg_agent": "usv_torchrl.training.factories",
+    "make_exploration": "usv_torchrl.training.factories",
+    "make_collectors": "usv_torchrl.training.factories",
+    "make_replay_buffer": "usv_torchrl.training.factories",
+    "make_loss_module": "usv_torchrl.training.factories",
+    "make_optimizer": "usv_torchrl.training.factories",
+    "make_logger": "usv_torchrl.training.factories",
+    "train": "usv_torchrl.train",
+    "evaluate_checkpoint": "usv_torchrl.evaluate",
+    "greedy_evaluation": "usv_torchrl.evaluation.greedy",
+    "bidirectional_path": "usv_torchrl.evaluation",
 }
 
 __all__ = sorted(_EXPORTS)

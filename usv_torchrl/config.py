@@ -20,8 +20,8 @@ class NoiseConfig:
 
     schedule: str = "inverse_step"  # inverse_step | constant | ou
     scale: float = 0.5
-    floor: float = 0.05
-    decay_steps: float = 100.0  # t counts vectorized env steps (one per boat-batch step)
+    floor: float = 0.1
+    decay_steps: float = 2000.0  # t counts vectorized env steps (one per boat-batch step)
     ou_theta: float = 0.15
     ou_sigma: float = 0.2
 
@@ -41,10 +41,10 @@ class AlgoConfig:
     name: str = "improved_ddpg"
     label: str = "Improved DDPG"
     collectors: int = 2  # 2: bidirectional search (start->goal and goal->start); 1: start only
-    actor_hidden: list[int] = field(default_factory=lambda: [256, 256])
-    critic_hidden: list[int] = field(default_factory=lambda: [256, 256])
+    actor_hidden: list[int] = field(default_factory=lambda: [128, 128])
+    critic_hidden: list[int] = field(default_factory=lambda: [128, 128])
     activation: str = "relu"
-    actor_lr: float = 1e-3
+    actor_lr: float = 1e-4
     critic_lr: float = 1e-3
     weight_decay: float = 0.0
     gamma: float = 0.99
@@ -52,7 +52,7 @@ class AlgoConfig:
     batch_size: int = 256
     buffer_size: int = 200_000
     warmup_frames: int = 2_000  # random-policy frames before the first update
-    updates_per_frame: float = 0.25  # gradient updates per collected frame (UTD ratio)
+    updates_per_frame: float = 1.0  # gradient updates per collected frame (UTD ratio)
     max_grad_norm: Optional[float] = None
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     per: PERConfig = field(default_factory=PERConfig)
@@ -65,12 +65,15 @@ class EnvConfig:
     num_envs: int = 16  # boats per collector
     steps_per_batch: int = 8  # env steps per collector batch (frames_per_batch = num_envs * steps)
     dt: float = 1.0
-    min_speed: float = 0.0
+    # Training keeps the boat under way: a boat that may stop learns to stop in front of
+    # obstacles (a DDPG local optimum we measured); USVEnv itself defaults to the paper's [0, 1].
+    min_speed: float = 0.2
     max_speed: float = 1.0
     max_acceleration: float = 0.8
     max_angular_acceleration_deg: float = 20.0
     max_angular_velocity_deg: float = 20.0
     max_heading_change_deg: float = 30.0
+    steerage_speed: float = 0.1
     reward: str = "paper"
     goal_reward: float = 10.0
     collision_penalty: float = -5.0
@@ -81,7 +84,7 @@ class EnvConfig:
     step_cost: float = -0.1
     sparse_goal_reward: float = 5.0
     sparse_collision_penalty: float = -2.0
-    max_steps: int = 200
+    max_steps: int = 150
     initial_heading: Any = "goal"
     initial_heading_noise_deg: float = 0.0
     k_nearest: Optional[int] = 5  # null: all obstacles (no region restriction)
@@ -113,7 +116,7 @@ class TrainConfig:
     checkpoint: CheckpointConfig = field(default_factory=CheckpointConfig)
     seed: int = 0
     device: str = "cpu"
-    episodes: int = 400  # training episodes (both collectors, after warm-up)
+    episodes: int = 1000  # training episodes (both collectors, after warm-up)
     frames: Optional[int] = None  # optional frame budget; the run stops at whichever comes first
     logger: str = "csv"  # csv | tensorboard | none
     progress: bool = True  # progress bar (off automatically when CI=true)

@@ -71,7 +71,9 @@ def _overridden(key: str, cfg: DictConfig, saved: DictConfig) -> bool:
 
 
 class _Stop(Exception):
-    """Raised by the SIGTERM handler so that a killed run saves its checkpoint first."""
+    """Raised at the end of the loop iteration in which SIGTERM arrived, so that a killed run saves
+    a consistent checkpoint first (raising inside the handler could stop the run mid-iteration,
+    e.g. after a batch was collected but before its episodes and counters were recorded)."""
 
 
 def _progress_enabled(cfg: DictConfig) -> bool:
@@ -135,6 +137,9 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         cfg = saved
     else:
         run_dir = Path(cfg.run_dir) if cfg.run_dir else Path(HydraConfig.get().runtime.output_dir)
+        # Checked before anything is written: a refused run must not overwrite the old run's config.yaml.
+        if (run_dir / "episodes.csv").exists() or (run_dir / "evals.csv").exists():
+            raise FileExistsError(f"{run_dir} already holds a run; pass resume={run_dir} to continue it")
     run_dir.mkdir(parents=True, exist_ok=True)
     if cfg.threads:
         torch.set_num_threads(int(cfg.threads))
@@ -184,8 +189,6 @@ def train(cfg: DictConfig) -> dict[str, Any]:
                 path.unlink()
             if keep:
                 _append_csv(path, EPISODE_FIELDS if key else EVAL_FIELDS, keep)
-    elif episodes_csv.exists() or evals_csv.exists():
-        raise FileExistsError(f"{run_dir} already holds a run; pass resume={run_dir} to continue it")
 
     def checkpoint(tag: str = "last") -> Path:
         state = {
@@ -231,7 +234,8 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     recent: list[dict] = []
     frames_per_batch = sum(int(cfg.env.num_envs) * int(cfg.env.steps_per_batch) for _ in envs)
     frame_budget = int(cfg.frames) if cfg.frames else math.inf
-    previous_handler = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(_Stop()))
+    stop_requested: list[int] = []
+    previous_handler = signal.signal(signal.SIGTERM, lambda signum, _frame: stop_requested.append(signum))
     iterators = [iter(c) for c in collectors]
     t_start = time.perf_counter() - counters["wall_time"]
     try:
@@ -292,6 +296,8 @@ def train(cfg: DictConfig) -> dict[str, Any]:
                         upd=counters["updates"],
                     )
                 progress.refresh()
+            if stop_requested:
+                raise _Stop()
     except (KeyboardInterrupt, _Stop):
         counters["wall_time"] = time.perf_counter() - t_start
         path = checkpoint()

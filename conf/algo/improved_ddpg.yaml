@@ -7,19 +7,19 @@ collectors: 2
 actor_hidden: [128, 128]
 critic_hidden: [128, 128]
 activation: relu
-actor_lr: 1.0e-3
+actor_lr: 1.0e-4
 critic_lr: 1.0e-3
 gamma: 0.99
 tau: 0.005
 batch_size: 256
 buffer_size: 200000
 warmup_frames: 2000
-updates_per_frame: 0.25
+updates_per_frame: 1.0
 noise:
   schedule: inverse_step
   scale: 0.5
-  floor: 0.05
-  decay_steps: 100.0
+  floor: 0.1
+  decay_steps: 2000.0
 per:
   alpha: 0.6
   beta: 0.4

@@ -13,13 +13,16 @@ Integration over one step ``dt`` (semi-implicit: velocities first, then the pose
 
     v'      = clip(v + a_v dt, min_speed, max_speed)
     omega'  = clip(omega + a_omega dt, -max_angular_velocity, max_angular_velocity)
-    dpsi    = clip(omega' dt, -max_heading_change, max_heading_change)
+    dpsi    = clip(omega' dt, -max_heading_change, max_heading_change) * min(1, v' / steerage_speed)
     psi'    = wrap(psi + dpsi)
     (x, y)' = (x, y) + chord * (cos, sin)(psi + dpsi / 2),  chord = v' dt sinc(dpsi / 2)
 
 The position update is the exact arc of a constant turn rate over the step (its chord), so a
 boat at full speed advances 1 m straight and 0.995 m while turning at 20 deg/step. The bounded
-angular velocity and heading change are what keep the boat from turning on the spot.
+angular velocity and heading change bound the turn per step, and the steerage factor
+``min(1, v' / steerage_speed)`` keeps the boat from turning on the spot: like a real hull, it
+needs way on (water flowing past the rudder) to turn. Above ``steerage_speed`` (0.1 m/s by
+default) the paper's limits apply unchanged; set it to 0 for the bare Eq. 3.
 """
 
 from __future__ import annotations
@@ -41,6 +44,7 @@ class KinematicLimits:
     max_angular_acceleration_deg: float = 20.0
     max_angular_velocity_deg: float = 20.0
     max_heading_change_deg: float = 30.0
+    steerage_speed: float = 0.1
 
     def __post_init__(self) -> None:
         for name in ("dt", "max_speed", "max_acceleration", "max_angular_acceleration_deg",
@@ -48,6 +52,8 @@ class KinematicLimits:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"kinematics.{name} must be a positive finite number, got {value!r}")
+        if not (isinstance(self.steerage_speed, (int, float)) and 0.0 <= self.steerage_speed <= self.max_speed):
+            raise ValueError(f"kinematics.steerage_speed must lie in [0, max_speed], got {self.steerage_speed!r}")
         if not (0.0 <= self.min_speed < self.max_speed):
             raise ValueError(
                 f"kinematics.min_speed must lie in [0, max_speed), got {self.min_speed!r} (max_speed={self.max_speed!r})"
@@ -89,6 +95,8 @@ def integrate(
     w = limits.max_angular_velocity
     angular_velocity = (angular_velocity + action[:, 0] * (limits.max_angular_acceleration * dt)).clamp(-w, w)
     heading_change = (angular_velocity * dt).clamp(-limits.max_heading_change, limits.max_heading_change)
+    if limits.steerage_speed > 0:
+        heading_change = heading_change * (speed / limits.steerage_speed).clamp(max=1.0)
     half = 0.5 * heading_change
     forward_distance = speed * dt * torch.sinc(half / math.pi)  # torch.sinc(x) = sin(pi x) / (pi x)
     mid = heading + half

@@ -64,6 +64,7 @@ class USVEnvConfig:
     max_angular_acceleration_deg: float = 20.0
     max_angular_velocity_deg: float = 20.0
     max_heading_change_deg: float = 30.0
+    steerage_speed: float = 0.1
     # reward
     reward: str = "paper"
     goal_reward: float = 10.0
@@ -350,7 +351,7 @@ class USVEnv(EnvBase):
             block = torch.cat(
                 (off_body * scale, (clear * scale).unsqueeze(-1), valid.unsqueeze(-1).to(sd.dtype)), dim=-1
             )
-            parts.append(block.reshape(n, -1))
+            parts.append(block.flatten(1))  # (not reshape(n, -1): n may be 0 in a partial reset)
         if self.k > k_eff:
             pad = torch.tensor([0.0, 0.0, cfg.padding_clearance * scale, 0.0], device=self.device)
             parts.append(pad.repeat(n, self.k - k_eff))

@@ -87,8 +87,13 @@ def greedy_evaluation(
     start, goal = np.asarray(scenario.start, float), np.asarray(scenario.goal, float)
     fwd, fwd_dpsi, fwd_out = _trajectory(td, 0, start)
     bwd, _, bwd_out = _trajectory(td, 1, goal)
+    # A trajectory that ended in a collision ends at the contact point: only its collision-free
+    # prefix may take part in the join.
+    fwd_join = fwd[:-1] if fwd_out == "collision" else fwd
+    bwd_join = bwd[:-1] if bwd_out == "collision" else bwd
     path = bidirectional_path(
-        fwd, bwd, goal, meet_radius, forward_reached=fwd_out == "success", backward_reached=bwd_out == "success"
+        fwd_join, bwd_join, goal, meet_radius,
+        forward_reached=fwd_out == "success", backward_reached=bwd_out == "success",
     )
     reference_length, _ = shortest_path(scenario)
     clearance = clearance_function(scenario)
@@ -107,6 +112,14 @@ def greedy_evaluation(
         meet_radius=float(meet_radius),
         scenario=scenario.name,
     )
+    # The segment that joins the two trajectories is not simulated: a plan only counts if the
+    # whole polyline, joining segment included, keeps clear of every obstacle.
+    collision_free = metrics.get("min_clearance") is None or metrics["min_clearance"] > 0
+    if path.success and not collision_free:
+        path = JoinedPath(path.points, "failed", path.forward_index, path.backward_index, path.meet_distance)
+        metrics["mode"] = "failed"
+        metrics["success"] = False
+        metrics["failure"] = "joined path crosses an obstacle"
     if not path.success:
         # A failed plan has no meaningful length: report None rather than a short partial path.
         for k in ("path_length", "path_ratio"):
