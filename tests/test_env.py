@@ -157,6 +157,8 @@ def test_kinematic_limits_hold(case):
     assert (speed >= lim.min_speed - tol).all() and (speed <= lim.max_speed + tol).all()
     assert (omega.abs() <= lim.max_angular_velocity + tol).all()
     assert (dpsi.abs() <= max_dpsi + tol).all()
+    if lim.steerage_speed > 0:  # no way on, no turning
+        assert (dpsi.abs() <= max_dpsi * (speed / lim.steerage_speed).clamp(max=1.0) + tol).all()
     assert (fwd >= 0).all() and (fwd <= lim.max_speed * lim.dt + tol).all()
     # The limits are reached (so the bounds above are tight) by the full-rudder sequences.
     reached = dpsi.abs().amax(dim=(1, 2)) >= max_dpsi - 1e-5
@@ -226,6 +228,26 @@ def test_full_speed_straight_and_max_turn_hand_values():
     assert n2["angular_velocity"].item() == pytest.approx(math.radians(20))  # clipped
     assert n2["forward_distance"].item() == pytest.approx(chord, abs=1e-6)
     assert n2["heading"].item() == pytest.approx(math.radians(40))
+
+
+def test_steerage_speed():
+    # At rest the rudder does nothing (the angular velocity still builds up); below the
+    # steerage speed the turn scales with the speed; steerage_speed=0 is the bare model.
+    env = USVEnv(OPEN, batch_size=[1])
+    h0 = env.reset()["heading"].item()
+    nxt = step(env, [1.0, -1.0])
+    assert nxt["speed"].item() == 0 and nxt["heading_change"].item() == 0 and nxt["heading"].item() == h0
+    assert nxt["angular_velocity"].item() == pytest.approx(math.radians(20))
+    env.reset()
+    nxt = step(env, [1.0, 0.0625])  # v = 0.05 m/s = steerage_speed / 2
+    assert nxt["speed"].item() == pytest.approx(0.05)
+    assert nxt["heading_change"].item() == pytest.approx(math.radians(10), abs=1e-6)
+    env = USVEnv(OPEN, batch_size=[1], steerage_speed=0.0)
+    env.reset()
+    nxt = step(env, [1.0, -1.0])
+    assert nxt["heading_change"].item() == pytest.approx(math.radians(20))
+    assert nxt["forward_distance"].item() == 0
+    torch.testing.assert_close(nxt["position"], torch.zeros(1, 2))
 
 
 def test_starts_at_rest_heading_to_goal_and_heading_options():
@@ -583,13 +605,19 @@ def test_collision_obstacle_thin_wall_and_leaving_the_water():
     nxt = step(env, [0.0, 1.0])
     assert nxt["min_clearance"].item() > 0
     assert nxt["collision"].item() and nxt["terminated"].item() and nxt["done"].item()
-    # Leaving the water: heading west from x = 0.5.
-    edge = make_scenario((0.5, 5.0), (9.0, 5.0), size=(10.0, 10.0))
-    env = USVEnv(edge, batch_size=[1], initial_heading=180)
+    # Leaving the water over each of the four edges (0.5 m away, a 0.8 m step).
+    for start, heading, axis, beyond in (((0.5, 5.0), 180, 0, lambda v: v < 0), ((9.5, 5.0), 0, 0, lambda v: v > 10),
+                                         ((5.0, 0.5), -90, 1, lambda v: v < 0), ((5.0, 9.5), 90, 1, lambda v: v > 10)):
+        edge = make_scenario(start, (2.0, 2.0), size=(10.0, 10.0))
+        env = USVEnv(edge, batch_size=[1], initial_heading=heading)
+        env.reset()
+        nxt = step(env, [0.0, 1.0])
+        assert beyond(nxt["position"][0, axis].item())
+        assert nxt["collision"].item() and nxt["terminated"].item() and not nxt["success"].item(), start
+    # Sailing along the edge (on it, not beyond) is allowed.
+    env = USVEnv(make_scenario((1.0, 0.0), (9.0, 0.0), size=(10.0, 10.0)), batch_size=[1])
     env.reset()
-    nxt = step(env, [0.0, 1.0])
-    assert nxt["position"][0, 0].item() < 0
-    assert nxt["collision"].item() and nxt["terminated"].item() and not nxt["success"].item()
+    assert not step(env, [0.0, 1.0])["done"].item()
     # Reaching the goal and hitting in the same step counts as a collision.
     both = make_scenario((0.0, 5.0), (1.0, 5.0), [Rect((0.4, 4.0), (0.6, 4.95))], size=(10.0, 10.0),
                          goal_radius=0.5)

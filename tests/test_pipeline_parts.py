@@ -245,14 +245,16 @@ def tiny_run(tmp_path_factory):
     """One tiny training run on open water, with the trained actor object captured."""
     run_dir = tmp_path_factory.mktemp("parts_run")
     captured = {}
-    real = train_mod.make_ddpg_agent
+    import usv_torchrl.algorithms.ddpg as ddpg_mod
+
+    real = ddpg_mod.make_ddpg_agent
 
     def spy(cfg, env):
         captured["actor"], captured["critic"] = real(cfg, env)
         return captured["actor"], captured["critic"]
 
     mp = pytest.MonkeyPatch()
-    mp.setattr(train_mod, "make_ddpg_agent", spy)
+    mp.setattr(ddpg_mod, "make_ddpg_agent", spy)
     try:
         final = train_mod.train(_tiny_cfg("scenario=open_20x20", f"run_dir={run_dir}"))
     finally:
@@ -265,11 +267,11 @@ def test_noise_sigma_decays_over_training(tiny_run):
     cfg = _tiny_cfg("scenario=open_20x20")
     env = make_environment(cfg, load_scenario(cfg))
     fresh = get_noise_module(make_exploration(cfg, make_ddpg_agent(cfg, env)[0], env)).state_dict()
-    saved = load_checkpoint(run_dir)["noise"]
+    saved = load_checkpoint(run_dir)["algorithm"]["noise"]
     assert int(saved["step_count"]) > int(fresh["step_count"]) == 0
     assert float(saved["sigma"].reshape(-1)[0]) < float(fresh["sigma"].reshape(-1)[0]) == pytest.approx(0.5)
     # TorchRL's CSVLogger writes "step,value" lines.
-    lines = (run_dir / "logs" / "scalars" / "train" / "noise_sigma.csv").read_text().split()
+    lines = (run_dir / "logs" / "scalars" / "train" / "exploration.csv").read_text().split()
     logged = [float(line.split(",")[1]) for line in lines]
     assert len(logged) >= 2
     assert all(b <= a for a, b in zip(logged, logged[1:]))

@@ -19,6 +19,7 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
+import usv_torchrl.algorithms.ddpg as ddpg_mod
 import usv_torchrl.train as train_mod
 from usv_torchrl.agents import get_noise_module
 from usv_torchrl.envs.rewards import REWARD_TERMS
@@ -128,7 +129,7 @@ def test_run_directory_holds_every_output(run):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # TorchRL's CSVLogger: one "step,value" file per scalar.
     scalars = run_dir / "logs" / "scalars"
-    for name in ("train/episode_return", "train/noise_sigma", "train/loss_value", "eval/max_heading_change_deg"):
+    for name in ("train/episode_return", "train/exploration", "train/loss_value", "eval/max_heading_change_deg"):
         f = scalars / f"{name}.csv"
         assert f.is_file() and f.read_text().strip(), name
     state = load_checkpoint(run_dir)
@@ -265,8 +266,8 @@ def test_resume_loads_the_checkpoint(tmp_path):
     episodes = (tmp_path / "episodes.csv").read_text()
     again = train_mod.train(_cfg(f"resume={tmp_path}"))
     resumed = load_checkpoint(tmp_path)
-    assert _same_tensors(resumed["actor"], state["actor"])
-    assert _same_tensors(resumed["noise"], state["noise"])
+    assert _same_tensors(resumed["algorithm"]["actor"], state["algorithm"]["actor"])
+    assert _same_tensors(resumed["algorithm"]["noise"], state["algorithm"]["noise"])
     counters = {k: v for k, v in state["counters"].items() if k != "wall_time"}
     assert {k: resumed["counters"][k] for k in counters} == counters
     assert (tmp_path / "episodes.csv").read_text() == episodes
@@ -305,7 +306,7 @@ def test_resume_continues_like_an_uninterrupted_run(tmp_path, uninterrupted):
     assert _without_wall_time(rows) == _without_wall_time(_rows(b / "episodes.csv"))
     for k in ("frames", "updates", "episodes", "warmup_episodes"):
         assert resumed[k] == straight[k], k
-    assert _same_tensors(load_checkpoint(a)["actor"], load_checkpoint(b)["actor"])
+    assert _same_tensors(load_checkpoint(a)["algorithm"]["actor"], load_checkpoint(b)["algorithm"]["actor"])
 
 
 def _pieces(cfg, seed: int):
@@ -365,7 +366,7 @@ def test_sigterm_mid_iteration_checkpoints_a_consistent_state(tmp_path, monkeypa
     """SIGTERM arriving in the middle of an iteration (here: during the gradient updates, after
     the batches were collected) still leaves a checkpoint from which the run continues exactly."""
     a, (b, _) = tmp_path / "a", uninterrupted
-    real_update = train_mod.update_step
+    real_update = ddpg_mod.update_step
     calls = []
 
     def update_then_sigterm(*args, **kwargs):
@@ -374,18 +375,18 @@ def test_sigterm_mid_iteration_checkpoints_a_consistent_state(tmp_path, monkeypa
             os.kill(os.getpid(), signal.SIGTERM)
         return real_update(*args, **kwargs)
 
-    monkeypatch.setattr(train_mod, "update_step", update_then_sigterm)
+    monkeypatch.setattr(ddpg_mod, "update_step", update_then_sigterm)
     with pytest.raises(SystemExit) as info:
         train_mod.train(_cfg(*EXACT, f"run_dir={a}"))
     assert info.value.code == 130
-    monkeypatch.setattr(train_mod, "update_step", real_update)
+    monkeypatch.setattr(ddpg_mod, "update_step", real_update)
     state = load_checkpoint(a)
     assert len(_rows(a / "episodes.csv")) == state["counters"]["episodes"]
     assert not list(a.rglob("*.tmp"))
 
     train_mod.train(_cfg(*EXACT, f"resume={a}"))
     assert _without_wall_time(_rows(a / "episodes.csv")) == _without_wall_time(_rows(b / "episodes.csv"))
-    assert _same_tensors(load_checkpoint(a)["actor"], load_checkpoint(b)["actor"])
+    assert _same_tensors(load_checkpoint(a)["algorithm"]["actor"], load_checkpoint(b)["algorithm"]["actor"])
 
 
 def test_cli_sigterm_then_resume(tmp_path):

@@ -40,6 +40,7 @@ class PERConfig:
 class AlgoConfig:
     name: str = "improved_ddpg"
     label: str = "Improved DDPG"
+    family: str = "ddpg"  # ddpg | dqn | cper_maddpg: which learner (usv_torchrl/algorithms/)
     collectors: int = 2  # 2: bidirectional search (start->goal and goal->start); 1: start only
     actor_hidden: list[int] = field(default_factory=lambda: [128, 128])
     critic_hidden: list[int] = field(default_factory=lambda: [128, 128])

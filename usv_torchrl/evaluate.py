@@ -29,19 +29,12 @@ EVAL_KEYS = ("success", "path_length", "reference_length", "path_ratio", "min_cl
 
 
 def load_actor(checkpoint: str | Path, device: str = "cpu"):
-    """The deterministic actor of a checkpoint, and the env options it was trained with."""
-    from torchrl.data import Bounded
-
-    from usv_torchrl.agents import make_ddpg_agent
+    """The deterministic actor of a checkpoint, and the checkpoint itself (its env options too)."""
+    from usv_torchrl.algorithms import algorithm_class
 
     state = load_checkpoint(checkpoint)
-    algo = state["config"]["algo"]
-    actor, _ = make_ddpg_agent(
-        int(state["observation_dim"]), Bounded(-1.0, 1.0, shape=(2,)),
-        actor_hidden=tuple(algo["actor_hidden"]), critic_hidden=tuple(algo["critic_hidden"]),
-        activation=algo["activation"], device=device,
-    )
-    actor.load_state_dict(state["actor"])
+    family = state["config"]["algo"].get("family", "ddpg")
+    actor = algorithm_class(family).eval_actor_from_state(state, device)
     actor.eval()
     return actor, state
 

@@ -29,7 +29,7 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from usv_torchrl.agents import get_noise_module
+from usv_torchrl.algorithms import make_algorithm
 from usv_torchrl.config import env_options, register_configs
 from usv_torchrl.envs.rewards import REWARD_TERMS
 from usv_torchrl.evaluation.convergence import convergence_report
@@ -39,12 +39,7 @@ from usv_torchrl.training.checkpoint import (
     load_checkpoint, rng_state, save_checkpoint, seed_everything, set_rng_state,
 )
 from usv_torchrl.training.episodes import EpisodeTracker
-from usv_torchrl.training.factories import (
-    CONF_DIR, load_scenario, make_collectors, make_ddpg_agent, make_environment, make_exploration,
-    make_logger, make_loss_module, make_optimizer, make_replay_buffer,
-)
-from usv_torchrl.training.loss import update_step
-from usv_torchrl.training.replay import anneal_beta
+from usv_torchrl.training.factories import CONF_DIR, load_scenario, make_collectors, make_environment, make_logger
 
 EPISODE_FIELDS = (
     ["episode", "phase", "direction", "return", "steps", "success", "collision"]
@@ -53,9 +48,6 @@ EPISODE_FIELDS = (
 )
 EVAL_FIELDS = ["episode", "frames", "updates", "wall_time", "success", "mode", "path_length", "path_ratio",
                "min_clearance", "max_heading_change_deg"]
-# Keys the buffer keeps (the rest of a batch is bookkeeping for the logs).
-BUFFER_KEYS = ["observation", "action", "direction", ("next", "observation"), ("next", "reward"),
-               ("next", "done"), ("next", "terminated")]
 
 
 RESUME_OVERRIDABLE = ("episodes", "frames", "progress", "logger", "threads")
@@ -152,13 +144,8 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     envs = [make_environment(cfg, scenario, direction=d) for d in directions]
     for i, env in enumerate(envs):
         env.set_seed(int(cfg.seed) * 1000 + i)
-    actor, critic = make_ddpg_agent(cfg, envs[0])
-    policy = make_exploration(cfg, actor, envs[0])
-    noise = get_noise_module(policy)
-    collectors = make_collectors(cfg, policy, scenario, envs=envs)
-    buffer = make_replay_buffer(cfg)
-    loss, target_updater = make_loss_module(cfg, actor, critic)
-    actor_opt, critic_opt = make_optimizer(cfg, loss)
+    algorithm = make_algorithm(cfg, envs)  # networks, exploration policy, buffer, losses, optimizers
+    collectors = make_collectors(cfg, algorithm.policy, scenario, envs=envs)
     logger = make_logger(cfg, run_dir)
     trackers = [EpisodeTracker(env.batch_size[0], cfg.device) for env in envs]
     eval_options = env_options(cfg.env) | {"shaping_gamma": float(cfg.algo.gamma)}
@@ -168,13 +155,8 @@ def train(cfg: DictConfig) -> dict[str, Any]:
                 "next_checkpoint": int(cfg.checkpoint.interval_episodes)}
     episodes_csv, evals_csv = run_dir / "episodes.csv", run_dir / "evals.csv"
     if resume_state is not None:
-        loss.load_state_dict(resume_state["loss"])
-        actor_opt.load_state_dict(resume_state["actor_opt"])
-        critic_opt.load_state_dict(resume_state["critic_opt"])
-        noise.load_state_dict(resume_state["noise"])
+        algorithm.load_state_dict(resume_state["algorithm"])
         counters.update(resume_state["counters"])
-        if resume_state.get("buffer") is not None:
-            buffer.load_state_dict(resume_state["buffer"])
         for env, coll, tracker, st in zip(envs, collectors, trackers, resume_state["collectors"]):
             coll.load_state_dict(st["collector"], strict=False)
             env.set_sim_state(st["env"])
@@ -197,11 +179,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
             "observation_dim": envs[0].observation_dim,
             "env_options": eval_options,
             "scenario": scenario.to_dict(),
-            "actor": actor.state_dict(),
-            "loss": loss.state_dict(),
-            "actor_opt": actor_opt.state_dict(),
-            "critic_opt": critic_opt.state_dict(),
-            "noise": noise.state_dict(),
+            "algorithm": algorithm.state_dict(with_buffer=bool(cfg.checkpoint.save_buffer)),
             "counters": dict(counters),
             "rng": rng_state(),
             "collectors": [
@@ -209,12 +187,11 @@ def train(cfg: DictConfig) -> dict[str, Any]:
                  "tracker": t.state_dict()}
                 for c, e, t in zip(collectors, envs, trackers)
             ],
-            "buffer": buffer.state_dict() if cfg.checkpoint.save_buffer else None,
         }
         return save_checkpoint(run_dir / "checkpoints" / f"{tag}.pt", state)
 
     def evaluate_now():
-        result = greedy_evaluation(actor, scenario, eval_options, cfg.eval.meet_radius, cfg.eval.max_steps, cfg.device)
+        result = greedy_evaluation(algorithm.actor, scenario, eval_options, cfg.eval.meet_radius, cfg.eval.max_steps, cfg.device)
         row = dict(result.metrics, episode=counters["train_episodes"], frames=counters["frames"],
                    updates=counters["updates"], wall_time=round(counters["wall_time"], 3))
         _append_csv(evals_csv, EVAL_FIELDS, [row])
@@ -242,23 +219,20 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         while counters["train_episodes"] < int(cfg.episodes) and counters["frames"] < frame_budget:
             learning = counters["frames"] >= int(cfg.algo.warmup_frames)
             rows = []
-            for it, tracker in zip(iterators, trackers):
-                batch = next(it)  # [num_envs, steps_per_batch]
-                buffer.extend(batch.select(*BUFFER_KEYS).reshape(-1))
+            batches = [next(it) for it in iterators]  # [num_envs, steps_per_batch] each
+            algorithm.store(batches)
+            for batch, tracker in zip(batches, trackers):
                 rows += tracker.update(batch)
             counters["frames"] += frames_per_batch
             counters["batches"] += 1
-            noise.step(int(cfg.env.steps_per_batch))
+            algorithm.exploration_step(int(cfg.env.steps_per_batch))
 
             metrics: dict[str, float] = {}
-            if learning and len(buffer) >= int(cfg.algo.batch_size):
+            if learning and algorithm.ready():
                 counters["update_debt"] += float(cfg.algo.updates_per_frame) * frames_per_batch
                 progress_frac = counters["train_episodes"] / max(int(cfg.episodes), 1)
-                anneal_beta(buffer, cfg.algo.per.beta, cfg.algo.per.beta_end, progress_frac)
                 while counters["update_debt"] >= 1.0:
-                    sample = buffer.sample()
-                    metrics = update_step(loss, actor_opt, critic_opt, target_updater, sample, buffer,
-                                          cfg.algo.max_grad_norm)
+                    metrics = algorithm.update(progress_frac)
                     counters["updates"] += 1
                     counters["update_debt"] -= 1.0
             counters["wall_time"] = time.perf_counter() - t_start
@@ -278,7 +252,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
                     logger.log_scalar("train/episode_return", r["return"], step=step)
                 for k, v in metrics.items():
                     logger.log_scalar(f"train/{k}", v, step=step)
-                logger.log_scalar("train/noise_sigma", float(noise.sigma.reshape(-1)[0]), step=step)
+                logger.log_scalar("train/exploration", algorithm.exploration_scale(), step=step)
 
             if counters["train_episodes"] >= counters["next_eval"]:
                 evaluate_now()

@@ -290,7 +290,7 @@ class ObstacleTensors:
             inside_off = torch.cat(
                 (torch.where(axis_x, push[..., :1], 0.0), torch.where(axis_x, 0.0, push[..., 1:])), dim=-1
             )
-            is_inside = (q.max(-1, keepdim=True).values < 0)
+            is_inside = (q.amax(-1, keepdim=True) < 0)
             offs.append(torch.where(is_inside, inside_off, outside))
             kinds.append((idx >= mc) & (idx < mc + mr))
         if mp:
@@ -321,7 +321,7 @@ class ObstacleTensors:
         t = ((ap * ab).sum(-1) / (ab * ab).sum(-1).clamp_min(_EPS)).clamp(0.0, 1.0)
         to_edge = a + t.unsqueeze(-1) * ab - pp  # [N, Mp, E, 2]
         dist2 = (to_edge * to_edge).sum(-1)
-        d2min = dist2.min(-1).values
+        d2min = dist2.amin(-1)
         # Crossing number for the inside test (horizontal ray to +x).
         py, px = pp[..., 1], pp[..., 0]
         ay, by = a[..., 1], b[..., 1]
@@ -358,7 +358,7 @@ class ObstacleTensors:
         idx_b = idx_n if self.n_maps > 1 else torch.zeros_like(idx_n)
         a = self.edge_a[idx_b, idx_m]  # [P, E', 2]
         b = self.edge_b[idx_b, idx_m]
-        d = segment_segment_distance(p0[idx_n, None, :], p1[idx_n, None, :], a, b).min(-1).values
+        d = segment_segment_distance(p0[idx_n, None, :], p1[idx_n, None, :], a, b).amin(-1)
         touch = d <= self.edge_radius[idx_b, idx_m] + self.safety_radius[idx_b]
         swept = torch.zeros(hit.shape, device=hit.device).index_add_(0, idx_n, touch.float()) > 0
         return hit | swept

@@ -356,7 +356,7 @@ class USVEnv(EnvBase):
             pad = torch.tensor([0.0, 0.0, cfg.padding_clearance * scale, 0.0], device=self.device)
             parts.append(pad.repeat(n, self.k - k_eff))
         if min_clearance is None:
-            min_clearance = sd.min(-1).values if m else torch.full((n,), math.inf, device=self.device)
+            min_clearance = sd.amin(-1) if m else torch.full((n,), math.inf, device=self.device)
         return torch.cat(parts, dim=-1), min_clearance
 
     def _output(self, obs, min_clearance, success, collision, heading_change, forward_distance, terms=None):

@@ -1,0 +1,19 @@
+# @package _global_
+# The original DDPG the paper compares against (Table 4): the sparse reward of Eq. 4, every
+# obstacle in the observation (no region restriction), uniform replay, one collector from the
+# start, constant Gaussian exploration. Networks and optimizer settings are improved_ddpg's
+# (the schema defaults), so the comparison is fair.
+algo:
+  name: ddpg
+  label: DDPG (original)
+  collectors: 1
+  noise:
+    schedule: constant
+    scale: 0.2
+  per:
+    alpha: 0.0
+    beta: 1.0
+    beta_end: 1.0
+env:
+  reward: sparse
+  k_nearest: null
