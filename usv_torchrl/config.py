@@ -37,6 +37,29 @@ class PERConfig:
 
 
 @dataclass
+class DQNConfig:
+    """``algo.family: dqn``: the continuous action discretized to a steering x throttle grid."""
+
+    steering_levels: int = 5  # evenly spaced in [-1, 1]
+    throttle_levels: int = 3  # evenly spaced in [-1, 1]
+    eps_init: float = 1.0
+    eps_end: float = 0.05
+    eps_decay_steps: int = 3000  # vectorized env steps (annealed linearly)
+    double_dqn: bool = True
+    lr: float = 1e-3
+
+
+@dataclass
+class CPERConfig:
+    """``algo.family: cper_maddpg``: combined prioritized replay of the reconstructed CPER-MADDPG."""
+
+    td_weight: float = 1.0  # weight of |TD error| in the priority
+    reward_weight: float = 0.5  # weight of |reward| in the priority
+    recency_weight: float = 0.5  # weight of the recency term in the priority
+    recent_fraction: float = 0.25  # share of each batch taken from the newest transitions
+
+
+@dataclass
 class AlgoConfig:
     name: str = "improved_ddpg"
     label: str = "Improved DDPG"
@@ -57,6 +80,8 @@ class AlgoConfig:
     max_grad_norm: Optional[float] = None
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     per: PERConfig = field(default_factory=PERConfig)
+    dqn: DQNConfig = field(default_factory=DQNConfig)
+    cper: CPERConfig = field(default_factory=CPERConfig)
 
 
 @dataclass

@@ -1,17 +1,28 @@
-"""Algorithm families behind one interface (``Algorithm``); ``algo.family`` picks one."""
+"""Algorithm families behind one interface (``Algorithm``); ``algo.family`` picks one.
+
+Families are imported on demand, so each lives in its own module and adds nothing to the others.
+"""
 
 from __future__ import annotations
+
+import importlib
 
 from usv_torchrl.algorithms.base import Algorithm
 from usv_torchrl.algorithms.ddpg import DDPGAlgorithm
 
-FAMILIES: dict[str, type[Algorithm]] = {"ddpg": DDPGAlgorithm}
+#: family name -> "module:class"
+FAMILIES: dict[str, str] = {
+    "ddpg": "usv_torchrl.algorithms.ddpg:DDPGAlgorithm",
+    "dqn": "usv_torchrl.algorithms.dqn:DQNAlgorithm",
+    "cper_maddpg": "usv_torchrl.algorithms.cper_maddpg:CPERMADDPGAlgorithm",
+}
 
 
 def algorithm_class(family: str) -> type[Algorithm]:
     if family not in FAMILIES:
         raise ValueError(f"algo.family must be one of {sorted(FAMILIES)}, got {family!r}")
-    return FAMILIES[family]
+    module, name = FAMILIES[family].split(":")
+    return getattr(importlib.import_module(module), name)
 
 
 def make_algorithm(cfg, envs) -> Algorithm:
