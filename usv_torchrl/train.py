@@ -190,10 +190,12 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         }
         return save_checkpoint(run_dir / "checkpoints" / f"{tag}.pt", state)
 
-    def evaluate_now():
+    def evaluate_now(record: bool = True):
         result = greedy_evaluation(algorithm.actor, scenario, eval_options, cfg.eval.meet_radius, cfg.eval.max_steps, cfg.device)
         row = dict(result.metrics, episode=counters["train_episodes"], frames=counters["frames"],
                    updates=counters["updates"], wall_time=round(counters["wall_time"], 3))
+        if not record:  # the policy was already evaluated at this point: no duplicate row
+            return result
         _append_csv(evals_csv, EVAL_FIELDS, [row])
         if logger is not None:
             for k in ("success", "path_length", "path_ratio", "min_clearance", "max_heading_change_deg"):
@@ -285,7 +287,8 @@ def train(cfg: DictConfig) -> dict[str, Any]:
             progress.close()
 
     # ---------------------------------------------------------------- final evaluation
-    result = evaluate_now()
+    last = _read_csv(evals_csv)
+    result = evaluate_now(record=not last or int(last[-1]["frames"]) != counters["frames"])
     checkpoint()
     for c in collectors:
         c.shutdown()

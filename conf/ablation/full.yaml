@@ -1,0 +1,2 @@
+# @package _global_
+# Ablation of improved_ddpg (conf/experiment/ablations.yaml): the full method, nothing removed.
