@@ -129,8 +129,14 @@ def test_store_writes_the_formula_and_batches_hold_the_newest():
             assert batch.shape == (16,)
             assert newest <= set(batch.get("step_id").tolist())
     assert algo.ready()
+    before = {a: [p.detach().clone() for p in algo.actors[a].parameters()] for a in AGENTS}
+    target_before = algo.loss.target_critic_forward_params.clone()
     metrics = algo.update(0.5)
     assert all(torch.isfinite(torch.tensor(v)) for v in metrics.values())
+    for a in AGENTS:  # the loss trains the very actors the collectors' policy runs
+        assert any(not torch.equal(p0, p) for p0, p in zip(before[a], algo.actors[a].parameters())), a
+    changed = (target_before - algo.loss.target_critic_forward_params).abs().apply(lambda x: x.max())
+    assert any(float(v) > 0 for v in changed.values(True, True))  # SoftUpdate moved the target
 
 
 def test_central_critic_sees_the_other_agents_action():

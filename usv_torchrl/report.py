@@ -280,14 +280,6 @@ def replan(run: Run):
     return (scenario, result.path.points, result.metrics), None
 
 
-def _scenario_of(run: Run):
-    from omegaconf import OmegaConf
-
-    from usv_torchrl.training.factories import load_scenario
-
-    return load_scenario(OmegaConf.create(run.config))
-
-
 def write_figures(groups: Sequence[Group], fig_dir: Path, notes: list[str]) -> dict[str, str]:
     from usv_torchrl.plotting import plot_path_on_map, plot_return_curves
 
