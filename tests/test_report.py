@@ -140,7 +140,9 @@ def test_paths_are_re_evaluated_from_checkpoints(tmp_path):
 
     root = tmp_path / "multirun"
     run = root / "algo=improved_ddpg,seed=0"
-    train(load_config(overrides=[f"run_dir={run}", *TINY]))
+    cfg = load_config(overrides=TINY)
+    cfg.run_dir = str(run)  # (a path with "=" and "," cannot be given as an override)
+    train(cfg)
     result = build_report([root], tmp_path / "out")
     assert (tmp_path / "out" / "figures" / "paths_paper_20x20.png").stat().st_size > 0
     assert "paths paper_20x20" in result["figures"]
