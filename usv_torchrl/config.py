@@ -13,6 +13,8 @@ from typing import Any, Optional
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
+from usv_torchrl.envs.usv_env import USVEnvConfig
+
 
 @dataclass
 class NoiseConfig:
@@ -85,38 +87,19 @@ class AlgoConfig:
 
 
 @dataclass
-class EnvConfig:
-    """Options of ``USVEnv`` (see ``usv_torchrl.envs.USVEnvConfig``) plus the batch layout."""
+class EnvConfig(USVEnvConfig):
+    """Every option of ``USVEnv`` (``usv_torchrl.envs.USVEnvConfig``), plus the batch layout.
+
+    ``direction`` is set per collector and ``shaping_gamma`` from ``algo.gamma`` by
+    ``make_environment``. Training defaults that differ from the simulator's are set here.
+    """
 
     num_envs: int = 16  # boats per collector
     steps_per_batch: int = 8  # env steps per collector batch (frames_per_batch = num_envs * steps)
-    dt: float = 1.0
     # Training keeps the boat under way: a boat that may stop learns to stop in front of
     # obstacles (a DDPG local optimum we measured); USVEnv itself defaults to the paper's [0, 1].
     min_speed: float = 0.2
-    max_speed: float = 1.0
-    max_acceleration: float = 0.8
-    max_angular_acceleration_deg: float = 20.0
-    max_angular_velocity_deg: float = 20.0
-    max_heading_change_deg: float = 30.0
-    steerage_speed: float = 0.1
-    reward: str = "paper"
-    goal_reward: float = 10.0
-    collision_penalty: float = -5.0
-    distance_weight: float = 10.0
-    near_obstacle_penalty: float = -1.0
-    near_obstacle_threshold: float = 0.16666666666666666
-    heading_weight: float = 5.0
-    step_cost: float = -0.1
-    sparse_goal_reward: float = 5.0
-    sparse_collision_penalty: float = -2.0
     max_steps: int = 150
-    initial_heading: Any = "goal"
-    initial_heading_noise_deg: float = 0.0
-    k_nearest: Optional[int] = 5  # null: all obstacles (no region restriction)
-    sensor_range: float = float("inf")
-    obs_scale: float = 10.0
-    padding_clearance: float = 30.0
 
 
 @dataclass
