@@ -62,9 +62,8 @@ def evaluate_checkpoint(
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
-        paths = {f"planned ({metrics['mode']})": result.path.points}
-        if metrics["mode"] == "joined":
-            paths["forward boat"], paths["backward boat"] = result.forward, result.backward
+        paths = {"forward boat": result.forward, "backward boat": result.backward}
+        paths[f"planned ({metrics['mode']})"] = result.path.points  # last: drawn on top
         metrics["figure"] = str(plot_path_on_map(scenario, paths, out / "path.png", title=scenario.name))
         (out / "eval.json").write_text(json.dumps(metrics, indent=2))
     return metrics

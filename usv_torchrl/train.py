@@ -98,10 +98,9 @@ def write_figures(run_dir: Path, scenario, result, episode_rows: list[dict]) -> 
 
     fig_dir = run_dir / "figures"
     out = {}
-    paths = {f"planned ({result.metrics['mode']})": result.path.points}
-    if result.metrics["mode"] == "joined":
-        paths["forward boat"] = result.forward
-        paths["backward boat"] = result.backward
+    # The boats first, the planned path last so that it is drawn on top.
+    paths = {"forward boat": result.forward, "backward boat": result.backward}
+    paths[f"planned ({result.metrics['mode']})"] = result.path.points
     out["path"] = str(plot_path_on_map(scenario, paths, fig_dir / "path.png", title=scenario.name))
     out["steering"] = str(plot_steering_and_distance(result.path.points, fig_dir / "steering_distance.png"))
     out["xy"] = str(plot_xy_per_step(result.path.points, fig_dir / "xy_per_step.png"))

@@ -116,8 +116,11 @@ def plot_path_on_map(
     fig = Figure(figsize=(6.4, 6.4))
     ax = fig.add_subplot()
     (draw_map or _default_draw_map())(ax, scenario, show_reference=show_reference)
-    for label, pts in _labelled(paths).items():
-        (line,) = ax.plot(pts[:, 0], pts[:, 1], "-", lw=1.8, label=label, zorder=5)
+    labelled = _labelled(paths)
+    for i, (label, pts) in enumerate(labelled.items()):
+        last = i == len(labelled) - 1  # the last path (e.g. the plan) is drawn on top, thicker
+        (line,) = ax.plot(pts[:, 0], pts[:, 1], "-", lw=2.4 if last else 1.6, alpha=1.0 if last else 0.8,
+                          label=label, zorder=6 if last else 5)
         ax.plot(pts[-1, 0], pts[-1, 1], ".", color=line.get_color(), ms=8, zorder=6)
     ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("X (m)")

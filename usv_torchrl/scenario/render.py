@@ -25,7 +25,7 @@ OBSTACLE_COLOR = "#5d6d7e"
 INFLATED_COLOR = "#c0392b"
 START_COLOR = "#1e8449"
 GOAL_COLOR = "#c0392b"
-REFERENCE_COLOR = "#e67e22"
+REFERENCE_COLOR = "#222222"  # dark and dashed: distinct from the C0..C9 cycle of overlaid paths
 
 
 def _obstacle_patch(obstacle, **kw):
@@ -90,7 +90,7 @@ def draw_scenario(ax, scenario: Scenario, show_reference: bool = True):
         if reference is not None:
             length, path = reference
             ax.plot(
-                path[:, 0], path[:, 1], color=REFERENCE_COLOR, lw=1.6, zorder=3,
+                path[:, 0], path[:, 1], color=REFERENCE_COLOR, ls="--", lw=1.4, zorder=3,
                 label=f"shortest path {length:.2f} m",
             )
     ax.add_patch(
