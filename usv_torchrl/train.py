@@ -34,7 +34,6 @@ from usv_torchrl.config import env_options, register_configs
 from usv_torchrl.envs.rewards import REWARD_TERMS
 from usv_torchrl.evaluation.convergence import convergence_report
 from usv_torchrl.evaluation.greedy import greedy_evaluation
-from usv_torchrl.planning import shortest_path
 from usv_torchrl.training.checkpoint import (
     load_checkpoint, rng_state, save_checkpoint, seed_everything, set_rng_state,
 )
@@ -138,7 +137,6 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
 
     scenario = load_scenario(cfg)
-    reference_length, _ = shortest_path(scenario)
     directions = ["forward", "backward"][: int(cfg.algo.collectors)]
     envs = [make_environment(cfg, scenario, direction=d) for d in directions]
     for i, env in enumerate(envs):

@@ -33,7 +33,7 @@ from typing import Any
 
 import torch
 from tensordict import TensorDict, TensorDictBase, TensorDictParams
-from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequential
+from tensordict.nn import TensorDictModule, TensorDictModuleBase
 from torch import nn
 from torchrl.data import Bounded, LazyTensorStorage, TensorDictPrioritizedReplayBuffer
 from torchrl.modules import MLP, ValueOperator

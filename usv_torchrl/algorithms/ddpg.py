@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import torch
 from torchrl.data import Bounded
 
 from usv_torchrl.agents import get_noise_module
