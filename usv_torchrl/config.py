@@ -62,10 +62,49 @@ class CPERConfig:
 
 
 @dataclass
+class TD3Config:
+    """``algo.family: td3``: TorchRL's TD3Loss (twin critics, target smoothing, delayed actor)."""
+
+    policy_noise: float = 0.2  # std of the noise on the target action
+    noise_clip: float = 0.5
+    policy_delay: int = 2  # critic steps per actor step (and target update)
+
+
+@dataclass
+class ImitationConfig:
+    """DDPG/TD3 with a demonstrator (the generalist): the planner + tracker of
+    ``usv_torchrl.planning.path_follower`` labels every state the boats visit with its action
+    (DAgger-style labels), and the actor loss adds a behaviour-cloning term (TD3+BC-style:
+    ``rl_weight * (-Q / mean|Q|) + bc_weight * |pi(s) - a_expert|^2``). Training maps only: the
+    actor itself sees nothing but its observation, so it plans alone on maps it never saw.
+    """
+
+    enabled: bool = False
+    demo_frames: int = 0  # demonstrator transitions put into the buffer before training
+    demo_noise: float = 0.3  # std of the Gaussian noise on the executed demo actions (labels stay clean)
+    pretrain_updates: int = 0  # updates on the demonstrations (BC + critic TD) before training
+    bc_weight: float = 1.0
+    rl_weight: float = 1.0  # 0: pure behaviour cloning (DAgger)
+    margin: float = 0.4  # obstacles grown by this for the demonstrator's plans (m)
+    lookahead: float = 1.5  # pure-pursuit lookahead (m)
+
+
+@dataclass
+class ResidualConfig:
+    """The actor as the potential-field controller plus a learned correction (``agents/residual.py``)."""
+
+    enabled: bool = False
+    scale: float = 1.0  # the correction is scale * tanh(MLP): 1.0 can undo any prior action
+    # > 0: actor loss -Q / mean|Q| + penalty * mean(tanh(MLP)^2): stay near the controller
+    # unless the critic says otherwise (the TD3+BC form, with the controller as the reference).
+    penalty: float = 0.0
+
+
+@dataclass
 class AlgoConfig:
     name: str = "improved_ddpg"
     label: str = "Improved DDPG"
-    family: str = "ddpg"  # ddpg | dqn | cper_maddpg: which learner (usv_torchrl/algorithms/)
+    family: str = "ddpg"  # ddpg | td3 | dqn | cper_maddpg: which learner (usv_torchrl/algorithms/)
     collectors: int = 2  # 2: bidirectional search (start->goal and goal->start); 1: start only
     actor_hidden: list[int] = field(default_factory=lambda: [128, 128])
     critic_hidden: list[int] = field(default_factory=lambda: [128, 128])
@@ -80,10 +119,14 @@ class AlgoConfig:
     warmup_frames: int = 2_000  # random-policy frames before the first update
     updates_per_frame: float = 1.0  # gradient updates per collected frame (UTD ratio)
     max_grad_norm: Optional[float] = None
+    actor_start_updates: int = 0  # critic-only updates first (the actor waits for a useful critic)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     per: PERConfig = field(default_factory=PERConfig)
     dqn: DQNConfig = field(default_factory=DQNConfig)
     cper: CPERConfig = field(default_factory=CPERConfig)
+    td3: TD3Config = field(default_factory=TD3Config)
+    imitation: ImitationConfig = field(default_factory=ImitationConfig)
+    residual: ResidualConfig = field(default_factory=ResidualConfig)
 
 
 @dataclass
@@ -107,6 +150,18 @@ class EvalConfig:
     interval_episodes: int = 50  # greedy evaluation every this many training episodes
     meet_radius: float = 1.0  # forward and backward greedy paths join within this distance (m)
     max_steps: Optional[int] = None  # default: env.max_steps
+    # Generated-map runs (scenario=random): held-out maps of each periodic evaluation, and the
+    # success rate at which an evaluation counts as "solved" for the convergence report.
+    suite_maps: int = 50
+    suite_success_target: float = 0.95
+
+
+@dataclass
+class CurriculumConfig:
+    """Generated-map runs: resets draw from the easiest (fewest obstacles) part of the pool first."""
+
+    start_fraction: float = 1.0  # share of the pool drawn from at the start (1.0: no curriculum)
+    ramp: float = 0.5  # fraction of the run over which the share grows to the whole pool
 
 
 @dataclass
@@ -123,6 +178,7 @@ class TrainConfig:
     env: EnvConfig = field(default_factory=EnvConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
     checkpoint: CheckpointConfig = field(default_factory=CheckpointConfig)
+    curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
     seed: int = 0
     device: str = "cpu"
     episodes: int = 1000  # training episodes (both collectors, after warm-up)
@@ -135,10 +191,26 @@ class TrainConfig:
 
 
 @dataclass
+class SuiteConfig:
+    """``evaluate suite.n_maps=N``: N generated held-out maps (``random_scenarios`` arguments)."""
+
+    n_maps: int = 0  # 0: off
+    seed: int = 2026  # maps are named heldout_<seed>_<i>
+    size: list[float] = field(default_factory=lambda: [20.0, 20.0])
+    n_obstacles: list[int] = field(default_factory=lambda: [20, 40])  # inclusive [lo, hi] per map
+    kinds: list[str] = field(default_factory=lambda: ["circle", "rect", "triangle"])
+    radius_range: list[float] = field(default_factory=lambda: [0.4, 1.5])
+
+
+@dataclass
 class EvaluateConfig:
-    checkpoint: str = MISSING  # a checkpoint .pt (or a run directory holding checkpoints/last.pt)
+    # a checkpoint .pt (or a run directory holding checkpoints/last.pt), an exported actor file,
+    # or one of the built-in planners: apf (potential field), shortest_path (the reference)
+    checkpoint: str = MISSING
     scenario_file: Optional[str] = None  # default: the scenario the checkpoint was trained on
     scenario_dir: Optional[str] = None  # evaluate on every *.yaml in this directory
+    suite: SuiteConfig = field(default_factory=SuiteConfig)
+    k_nearest: Optional[int] = None  # checkpoint=apf only: obstacles it observes (default 8)
     meet_radius: Optional[float] = None
     max_steps: Optional[int] = None
     device: str = "cpu"

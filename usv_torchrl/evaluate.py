@@ -5,34 +5,92 @@
 
 Writes ``eval.json`` and ``path.png`` into the run directory (Hydra's output directory, or
 ``out_dir=``) and prints the same JSON object as the last line of stdout.
+
+Held-out suite (one boat per map, start -> goal, all maps in one batched env; see
+``usv_torchrl/evaluation/suite.py`` and ``docs/metrics.md``):
+
+    python -m usv_torchrl.evaluate checkpoint=RUN scenario_dir=maps/     # every *.yaml in maps/
+    python -m usv_torchrl.evaluate checkpoint=RUN suite.n_maps=200       # generated maps
+    python -m usv_torchrl.evaluate checkpoint=apf suite.n_maps=200       # potential-field baseline
+    python -m usv_torchrl.evaluate checkpoint=shortest_path scenario_dir=maps/   # the lower bound
+
+writes ``suite/per_map.json``, ``suite/aggregate.json`` and ``suite/contact_sheet.png`` and prints
+the aggregate JSON as the last line of stdout. ``checkpoint`` is a training checkpoint (or its
+run directory), an exported actor file (``EXPORTED_ACTOR_FORMAT``), or ``apf`` /
+``shortest_path``; the last two need maps (``scenario_file`` alone makes a one-map suite).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import hydra
 import torch
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
-from usv_torchrl.config import register_configs
+from usv_torchrl.config import EvalConfig, register_configs
 from usv_torchrl.scenario import Scenario
-from usv_torchrl.training.checkpoint import load_checkpoint
+from usv_torchrl.training.checkpoint import load_checkpoint, resolve_checkpoint
 from usv_torchrl.training.factories import CONF_DIR
 
 #: Keys every evaluation JSON has (scripts outside this repo rely on them).
 EVAL_KEYS = ("success", "path_length", "reference_length", "path_ratio", "min_clearance",
              "max_heading_change_deg", "mode")
 
+#: ``format`` of an exported actor file: a training checkpoint minus optimizer, buffer and
+#: collector state, with the actor's weights under ``"actor"``.
+EXPORTED_ACTOR_FORMAT = "usv_torchrl.actor/1"
+_EXPORTED_KEYS = ("config", "observation_dim", "env_options", "actor")
+
+#: ``checkpoint=`` names that are built-in planners, not files.
+BUILTIN_POLICIES = ("apf", "path_follower", "shortest_path")
+#: obstacles the potential-field baseline observes unless ``k_nearest=`` says otherwise
+APF_K_NEAREST = 8
+
+#: files a suite evaluation writes under ``<out_dir>/suite/``
+SUITE_FILES = ("per_map.json", "aggregate.json", "contact_sheet.png")
+
+
+def _exported_as_checkpoint(state: dict[str, Any], source: str) -> dict[str, Any]:
+    """An exported actor file in the layout of a training checkpoint (actor under ``algorithm``)."""
+    fmt = state["format"]
+    if fmt != EXPORTED_ACTOR_FORMAT:
+        raise ValueError(f"{source}: unsupported actor file format {fmt!r} (this version reads "
+                         f"{EXPORTED_ACTOR_FORMAT!r})")
+    missing = [k for k in _EXPORTED_KEYS if k not in state]
+    if missing or "algo" not in state["config"]:
+        raise ValueError(f"{source}: actor file ({fmt}) lacks {missing or ['config.algo']}")
+    weights = state["actor"]
+    family = state["config"]["algo"].get("family", "ddpg")
+    if family == "cper_maddpg" and "actor_forward" not in weights:
+        # A DirectionalActor's state dict: split it into the two agents' actors.
+        algorithm = {}
+        for agent in ("forward", "backward"):
+            prefix = f"{agent}_actor."
+            algorithm[f"actor_{agent}"] = {k[len(prefix):]: v for k, v in weights.items() if k.startswith(prefix)}
+    elif family == "cper_maddpg":
+        algorithm = dict(weights)
+    else:
+        algorithm = {"actor": weights}
+    return {**state, "algorithm": algorithm}
+
 
 def load_actor(checkpoint: str | Path, device: str = "cpu"):
-    """The deterministic actor of a checkpoint, and the checkpoint itself (its env options too)."""
+    """The deterministic actor of a checkpoint, and the checkpoint itself (its env options too).
+
+    ``checkpoint`` is a training checkpoint, a run directory, or an exported actor file
+    (``EXPORTED_ACTOR_FORMAT``; returned in the layout of a training checkpoint).
+    """
     from usv_torchrl.algorithms import algorithm_class
 
     state = load_checkpoint(checkpoint)
+    if "format" in state:
+        state = _exported_as_checkpoint(state, str(resolve_checkpoint(checkpoint)))
     family = state["config"]["algo"].get("family", "ddpg")
     actor = algorithm_class(family).eval_actor_from_state(state, device)
     actor.eval()
@@ -52,9 +110,13 @@ def evaluate_checkpoint(
 
     actor, state = load_actor(checkpoint, device)
     if scenario is None:
+        if state.get("scenario") is None:  # an exported actor file may carry no map
+            raise ValueError(f"{checkpoint} holds no training scenario: give scenario_file=, "
+                             "scenario_dir= or suite.n_maps=")
         scenario = Scenario.from_dict(state["scenario"], source=f"{checkpoint} (training scenario)")
     options = dict(state["env_options"])
-    radius = meet_radius if meet_radius is not None else state["config"]["eval"]["meet_radius"]
+    default_radius = state["config"].get("eval", {}).get("meet_radius", EvalConfig.meet_radius)
+    radius = meet_radius if meet_radius is not None else default_radius
     result = greedy_evaluation(actor, scenario, options, radius, max_steps, device)
     metrics = dict(result.metrics, checkpoint=str(checkpoint), algo=state["config"]["algo"]["name"])
     if out_dir is not None:
@@ -69,13 +131,173 @@ def evaluate_checkpoint(
     return metrics
 
 
+# ----------------------------------------------------------------------------------------------
+# held-out suite
+# ----------------------------------------------------------------------------------------------
+
+
+def default_env_options(k_nearest: int | None = None) -> dict[str, Any]:
+    """The training defaults' ``USVEnv`` options (for planners that have no checkpoint)."""
+    from usv_torchrl.config import env_options
+    from usv_torchrl.training.factories import load_config
+
+    options = env_options(load_config().env)
+    options["k_nearest"] = APF_K_NEAREST if k_nearest is None else int(k_nearest)
+    return options
+
+
+def suite_scenarios(
+    scenario_file: str | None = None,
+    scenario_dir: str | None = None,
+    suite: Any = None,
+) -> list[Scenario] | None:
+    """The maps of a suite run: ``scenario_dir``'s files or ``suite.n_maps`` generated maps.
+
+    ``None`` when neither is asked for (single-scenario mode). ``suite`` is a ``SuiteConfig``
+    (or mapping) with ``n_maps``, ``seed`` and the generator arguments. Asking for both, or
+    for a suite together with ``scenario_file``, is a ``ValueError``.
+    """
+    from usv_torchrl.evaluation.suite import generated_suite, load_scenario_dir
+
+    if OmegaConf.is_config(suite):
+        suite = OmegaConf.to_container(suite, resolve=True)
+    elif dataclasses.is_dataclass(suite):
+        suite = dataclasses.asdict(suite)
+    n_maps = int((suite or {}).get("n_maps") or 0)
+    if n_maps < 0:
+        raise ValueError(f"suite.n_maps must be >= 0 (0: off), got {n_maps}")
+    asked = [name for name, on in (("scenario_dir=", bool(scenario_dir)), ("suite.n_maps=", n_maps > 0)) if on]
+    if len(asked) > 1:
+        raise ValueError("give either scenario_dir= or suite.n_maps=, not both")
+    if asked and scenario_file:
+        raise ValueError(f"scenario_file= evaluates one map and cannot be combined with {asked[0]} "
+                         "(a suite); drop one of them")
+    if scenario_dir:
+        return load_scenario_dir(scenario_dir)
+    if n_maps:
+        kw = {k: suite[k] for k in ("size", "n_obstacles", "kinds", "radius_range") if k in suite}
+        return generated_suite(n_maps, int(suite.get("seed", 2026)), **kw)
+    return None
+
+
+def _suite_policy(checkpoint: str, scenarios: Sequence[Scenario], max_steps, device, k_nearest):
+    """``(policy, env, policy_name)`` for a learned actor or ``apf``, the env built for the suite."""
+    from usv_torchrl.evaluation.suite import make_suite_env
+
+    if checkpoint == "apf":
+        from usv_torchrl.planning.potential_field import PotentialFieldPolicy
+
+        env = make_suite_env(scenarios, default_env_options(k_nearest), max_steps, device)
+        return PotentialFieldPolicy.from_env(env), env, "apf"
+    if checkpoint == "path_follower":
+        # The classical stack: the shortest path on the grown map, tracked by pure pursuit (it knows the map).
+        from usv_torchrl.planning.path_follower import PathFollowerPolicy
+
+        env = make_suite_env(scenarios, default_env_options(k_nearest), max_steps, device)
+        return PathFollowerPolicy.from_env(env), env, "path_follower"
+    if k_nearest is not None:
+        raise ValueError("k_nearest= only applies to checkpoint=apf: a trained actor's observation "
+                         "layout is fixed by its checkpoint")
+    actor, state = load_actor(checkpoint, device)
+    env = make_suite_env(scenarios, dict(state["env_options"]), max_steps, device)
+    dim = int(state["observation_dim"])
+    if dim != env.observation_dim:
+        raise ValueError(
+            f"{checkpoint}: the actor expects observations of size {dim} but its env options give "
+            f"{env.observation_dim} on these maps (k_nearest={env.config.k_nearest}); an actor trained "
+            "with k_nearest='all' only fits maps with its training map's obstacle count"
+        )
+    name = state["config"]["algo"].get("name") or Path(str(checkpoint)).stem
+    return actor, env, name
+
+
+def _suite_labels(result) -> list[str]:
+    """Contact-sheet panel titles: the map name, with the path ratio of a success."""
+    out = []
+    for m in result.per_map:
+        ratio = m["path_ratio"]
+        out.append(f"{m['scenario']}  {ratio:.2f}" if ratio is not None else m["scenario"])
+    return out
+
+
+def evaluate_suite(
+    checkpoint: str | Path,
+    scenarios: Sequence[Scenario],
+    out_dir: str | Path | None = None,
+    max_steps: int | None = None,
+    device: str = "cpu",
+    k_nearest: int | None = None,
+    source: str | None = None,
+):
+    """Evaluate ``checkpoint`` (a file, ``apf`` or ``shortest_path``) on every map of ``scenarios``.
+
+    Returns the :class:`~usv_torchrl.evaluation.suite.SuiteResult`; its aggregate also names the
+    ``checkpoint`` and the maps' ``source``. With ``out_dir``, writes ``SUITE_FILES`` under
+    ``<out_dir>/suite/`` (the aggregate then lists them under ``files``).
+    """
+    from usv_torchrl.evaluation.suite import reference_suite, suite_evaluation
+
+    scenarios = list(scenarios)
+    name = str(checkpoint)
+    if name == "shortest_path":
+        if k_nearest is not None:
+            raise ValueError("k_nearest= only applies to checkpoint=apf")
+        result = reference_suite(scenarios)
+    else:
+        policy, env, policy_name = _suite_policy(name, scenarios, max_steps, device, k_nearest)
+        result = suite_evaluation(policy, scenarios, {}, device=device, policy_name=policy_name, env=env)
+    result.aggregate.update(checkpoint=name, source=source)
+    if out_dir is not None:
+        from usv_torchrl.plotting import plot_contact_sheet
+
+        out = Path(out_dir) / "suite"
+        out.mkdir(parents=True, exist_ok=True)
+        per_map_file, aggregate_file, sheet_file = (out / f for f in SUITE_FILES)
+        title = f"{result.aggregate['policy']} on {len(scenarios)} maps"
+        plot_contact_sheet(scenarios, result.trajectories, result.outcomes, sheet_file, title=title,
+                           labels=_suite_labels(result))
+        result.aggregate["files"] = {"per_map": str(per_map_file), "aggregate": str(aggregate_file),
+                                     "contact_sheet": str(sheet_file)}
+        per_map_file.write_text(json.dumps(result.per_map, indent=2))
+        aggregate_file.write_text(json.dumps(result.aggregate, indent=2))
+    return result
+
+
+def _suite_source(cfg) -> str:
+    if cfg.scenario_dir:
+        return f"scenario_dir={cfg.scenario_dir}"
+    if cfg.suite.n_maps:
+        s = cfg.suite
+        return (f"generated: n_maps={s.n_maps} seed={s.seed} size={list(s.size)} "
+                f"n_obstacles={list(s.n_obstacles)} kinds={list(s.kinds)} radius_range={list(s.radius_range)}")
+    return f"scenario_file={cfg.scenario_file}"
+
+
 register_configs()
 
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="evaluate")
 def _hydra_main(cfg: DictConfig) -> None:
-    scenario = Scenario.from_yaml(cfg.scenario_file) if cfg.scenario_file else None
     out_dir = cfg.out_dir or HydraConfig.get().runtime.output_dir
+    try:
+        if cfg.k_nearest is not None and cfg.checkpoint != "apf":
+            raise ValueError("k_nearest= only applies to checkpoint=apf: a trained actor's observation "
+                             "layout is fixed by its checkpoint")
+        scenarios = suite_scenarios(cfg.scenario_file, cfg.scenario_dir, cfg.suite)
+        if scenarios is None and cfg.checkpoint in BUILTIN_POLICIES:
+            if not cfg.scenario_file:
+                raise ValueError(f"checkpoint={cfg.checkpoint} has no training map: give scenario_dir=, "
+                                 "suite.n_maps= or scenario_file=")
+            scenarios = [Scenario.from_yaml(cfg.scenario_file)]
+    except (ValueError, FileNotFoundError) as err:
+        # A configuration mistake: the message says it all, a traceback would only bury it.
+        sys.exit(f"usv_torchrl.evaluate: error: {err}")
+    if scenarios is not None:
+        result = evaluate_suite(cfg.checkpoint, scenarios, out_dir, cfg.max_steps, cfg.device,
+                                cfg.k_nearest, source=_suite_source(cfg))
+        print(json.dumps(result.aggregate))
+        return
+    scenario = Scenario.from_yaml(cfg.scenario_file) if cfg.scenario_file else None
     metrics = evaluate_checkpoint(cfg.checkpoint, scenario, out_dir, cfg.meet_radius, cfg.max_steps, cfg.device)
     print(json.dumps(metrics))
 

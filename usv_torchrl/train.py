@@ -38,7 +38,10 @@ from usv_torchrl.training.checkpoint import (
     load_checkpoint, rng_state, save_checkpoint, seed_everything, set_rng_state,
 )
 from usv_torchrl.training.episodes import EpisodeTracker
-from usv_torchrl.training.factories import CONF_DIR, load_scenario, make_collectors, make_environment, make_logger
+from usv_torchrl.training.factories import (
+    CONF_DIR, load_map_pool, load_scenario, make_collectors, make_environment, make_logger,
+)
+from usv_torchrl.training.map_pool import curriculum_limit
 
 EPISODE_FIELDS = (
     ["episode", "phase", "direction", "return", "steps", "success", "collision"]
@@ -46,7 +49,7 @@ EPISODE_FIELDS = (
     + ["frames", "updates", "wall_time"]
 )
 EVAL_FIELDS = ["episode", "frames", "updates", "wall_time", "success", "mode", "path_length", "path_ratio",
-               "min_clearance", "max_heading_change_deg"]
+               "min_clearance", "max_heading_change_deg", "success_rate", "collision_rate", "map_pool_limit"]
 
 
 RESUME_OVERRIDABLE = ("episodes", "frames", "progress", "logger", "threads")
@@ -85,6 +88,36 @@ def _read_csv(path: Path) -> list[dict]:
         return []
     with path.open(newline="") as f:
         return list(csv.DictReader(f))
+
+
+class SuiteEvaluation:
+    """A periodic evaluation of a generated-map run: the policy on the held-out maps (forward only)."""
+
+    def __init__(self, maps, suite, success_target: float) -> None:
+        self.maps, self.suite = maps, suite
+        agg = suite.aggregate
+        # "success" (what the convergence report reads) is the suite reaching the target rate.
+        self.metrics = dict(agg, success=bool(agg["success_rate"] >= success_target), mode="suite",
+                            path_ratio=agg.get("median_path_ratio"))
+
+
+def write_suite_figures(run_dir: Path, evaluation: SuiteEvaluation, episode_rows: list[dict]) -> dict[str, str]:
+    """A generated-map run's figures: the contact sheet of the held-out maps and the return curve."""
+    import numpy as np
+
+    from usv_torchrl.plotting import plot_return_curve
+    from usv_torchrl.plotting.contact_sheet import plot_contact_sheet
+
+    fig_dir = run_dir / "figures"
+    outcomes = [m["outcome"] for m in evaluation.suite.per_map]
+    out = {"contact_sheet": str(plot_contact_sheet(evaluation.maps, evaluation.suite.trajectories, outcomes,
+                                                   fig_dir / "contact_sheet.png", title="held-out maps"))}
+    train_rows = [r for r in episode_rows if r["phase"] == "train"]
+    if train_rows:
+        ep = np.array([int(r["episode"]) for r in train_rows])
+        ret = np.array([float(r["return"]) for r in train_rows])
+        out["returns"] = str(plot_return_curve(ep, ret, fig_dir / "returns.png", window=200))
+    return out
 
 
 def write_figures(run_dir: Path, scenario, result, episode_rows: list[dict]) -> dict[str, str]:
@@ -136,13 +169,20 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     seed_everything(int(cfg.seed))
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
 
-    scenario = load_scenario(cfg)
+    generated = load_map_pool(cfg)  # None: one fixed map
+    if generated is None:
+        scenario, train_maps, held_out, env_extra = load_scenario(cfg), None, None, {}
+    else:
+        train_maps, held_out, _ = generated
+        scenario = held_out[0]  # what a checkpoint names as its scenario (evaluate's default map)
+        env_extra = {"map_sampling": "per_reset"}
     directions = ["forward", "backward"][: int(cfg.algo.collectors)]
-    envs = [make_environment(cfg, scenario, direction=d) for d in directions]
+    envs = [make_environment(cfg, train_maps or scenario, direction=d, **env_extra) for d in directions]
     for i, env in enumerate(envs):
         env.set_seed(int(cfg.seed) * 1000 + i)
     algorithm = make_algorithm(cfg, envs)  # networks, exploration policy, buffer, losses, optimizers
-    collectors = make_collectors(cfg, algorithm.policy, scenario, envs=envs)
+    policies = [algorithm.collector_policy(i) for i in range(len(envs))]
+    collectors = make_collectors(cfg, policies, scenario, envs=envs)
     logger = make_logger(cfg, run_dir)
     trackers = [EpisodeTracker(env.batch_size[0], cfg.device) for env in envs]
     eval_options = env_options(cfg.env) | {"shaping_gamma": float(cfg.algo.gamma)}
@@ -188,17 +228,32 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         return save_checkpoint(run_dir / "checkpoints" / f"{tag}.pt", state)
 
     def evaluate_now(record: bool = True):
-        result = greedy_evaluation(algorithm.actor, scenario, eval_options, cfg.eval.meet_radius, cfg.eval.max_steps, cfg.device)
+        if held_out is None:
+            result = greedy_evaluation(algorithm.actor, scenario, eval_options, cfg.eval.meet_radius,
+                                       cfg.eval.max_steps, cfg.device)
+        else:
+            from usv_torchrl.evaluation.suite import suite_evaluation
+
+            suite = suite_evaluation(algorithm.actor, held_out, eval_options, cfg.eval.max_steps, cfg.device)
+            result = SuiteEvaluation(held_out, suite, float(cfg.eval.suite_success_target))
         row = dict(result.metrics, episode=counters["train_episodes"], frames=counters["frames"],
-                   updates=counters["updates"], wall_time=round(counters["wall_time"], 3))
+                   updates=counters["updates"], wall_time=round(counters["wall_time"], 3),
+                   map_pool_limit=envs[0].map_pool_limit if held_out is not None else None)
         if not record:  # the policy was already evaluated at this point: no duplicate row
             return result
         _append_csv(evals_csv, EVAL_FIELDS, [row])
         if logger is not None:
-            for k in ("success", "path_length", "path_ratio", "min_clearance", "max_heading_change_deg"):
+            for k in ("success", "path_length", "path_ratio", "min_clearance", "max_heading_change_deg",
+                      "success_rate", "collision_rate"):
                 if isinstance(row.get(k), (int, float)) and row[k] is not None:
                     logger.log_scalar(f"eval/{k}", float(row[k]), step=counters["frames"])
         return result
+
+    if resume_state is None:
+        pretrain_metrics = algorithm.pretrain()  # e.g. demonstrations (algo.imitation)
+        if pretrain_metrics and logger is not None:
+            for k, v in pretrain_metrics.items():
+                logger.log_scalar(f"pretrain/{k}", v, step=0)
 
     # ---------------------------------------------------------------- training loop
     progress = None
@@ -225,6 +280,13 @@ def train(cfg: DictConfig) -> dict[str, Any]:
             counters["frames"] += frames_per_batch
             counters["batches"] += 1
             algorithm.exploration_step(int(cfg.env.steps_per_batch))
+            if train_maps is not None and float(cfg.curriculum.start_fraction) < 1.0:
+                run_progress = max(counters["train_episodes"] / max(int(cfg.episodes), 1),
+                                   counters["frames"] / frame_budget)
+                limit = curriculum_limit(len(train_maps), run_progress, float(cfg.curriculum.start_fraction),
+                                         float(cfg.curriculum.ramp))
+                for env in envs:
+                    env.set_map_pool_limit(limit)
 
             metrics: dict[str, float] = {}
             if learning and algorithm.ready():
@@ -299,7 +361,11 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         wall_time=round(counters["wall_time"], 2),
     )
     final["convergence"] = convergence
-    final["figures"] = write_figures(run_dir, scenario, result, episode_rows)
+    if held_out is None:
+        final["figures"] = write_figures(run_dir, scenario, result, episode_rows)
+    else:
+        final["figures"] = write_suite_figures(run_dir, result, episode_rows)
+        final["per_map"] = result.suite.per_map
     (run_dir / "eval.json").write_text(json.dumps(final, indent=2))
     if logger is not None:
         logger.log_hparams(OmegaConf.to_container(cfg, resolve=True))

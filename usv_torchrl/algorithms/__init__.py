@@ -15,6 +15,7 @@ FAMILIES: dict[str, str] = {
     "ddpg": "usv_torchrl.algorithms.ddpg:DDPGAlgorithm",
     "dqn": "usv_torchrl.algorithms.dqn:DQNAlgorithm",
     "cper_maddpg": "usv_torchrl.algorithms.cper_maddpg:CPERMADDPGAlgorithm",
+    "td3": "usv_torchrl.algorithms.td3:TD3Algorithm",
 }
 
 

@@ -42,6 +42,14 @@ class Algorithm:
     def ready(self) -> bool:
         return len(self.buffer) >= int(self.cfg.algo.batch_size)
 
+    def collector_policy(self, i: int) -> TensorDictModuleBase:
+        """The policy collector ``i`` runs (default: the shared exploration ``policy``)."""
+        return self.policy
+
+    def pretrain(self) -> dict[str, float]:
+        """Work before the first collected batch (e.g. learning from demonstrations); metrics."""
+        return {}
+
     # -- learning
     def exploration_step(self, env_steps: int) -> None:
         """Advance the exploration schedule by ``env_steps`` vectorized steps."""

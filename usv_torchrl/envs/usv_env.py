@@ -187,6 +187,7 @@ class USVEnv(EnvBase):
                 f"with map_sampling='fixed' give one scenario or one per boat ({n}), got {len(scenarios)}"
             )
         self.scenarios = scenarios
+        self._pool_limit = len(scenarios)  # per-reset draws use the first _pool_limit maps
         dev = self.device
         self._rng = torch.Generator(device=dev)
         self._rng.manual_seed(0)
@@ -268,6 +269,11 @@ class USVEnv(EnvBase):
     @property
     def direction(self) -> torch.Tensor:
         return self._direction
+
+    @property
+    def map_index(self) -> torch.Tensor:
+        """``[N]``: the index in ``scenarios`` of the map each boat is on."""
+        return self._map_index
 
     def _refresh_endpoints(self, rows: torch.Tensor) -> None:
         """Set start/goal of boats ``rows`` (bool mask) from their map and direction."""
@@ -418,11 +424,24 @@ class USVEnv(EnvBase):
         out["truncated"] = false.unsqueeze(-1).clone()
         return TensorDict(out, batch_size=self.batch_size, device=self.device)
 
+    @property
+    def map_pool_limit(self) -> int:
+        """With ``map_sampling="per_reset"``, resets draw from the first ``map_pool_limit`` maps."""
+        return self._pool_limit
+
+    def set_map_pool_limit(self, limit: int) -> None:
+        """Restrict later per-reset draws to the first ``limit`` maps of the pool (a curriculum
+        orders the pool from easy to hard and grows the limit as training goes on)."""
+        limit = int(limit)
+        if not 1 <= limit <= len(self.scenarios):
+            raise ValueError(f"map pool limit must lie in [1, {len(self.scenarios)}], got {limit}")
+        self._pool_limit = limit
+
     def _resample_maps(self, rows: torch.Tensor) -> None:
         idx = torch.nonzero(rows, as_tuple=True)[0]
         if idx.numel() == 0:
             return
-        draw = torch.randint(len(self.scenarios), (idx.numel(),), generator=self._rng, device=self.device)
+        draw = torch.randint(self.map_pool_limit, (idx.numel(),), generator=self._rng, device=self.device)
         self._map_index[idx] = draw
         self._obstacles.assign_rows(idx, self._pool.index_maps(draw))
 
@@ -498,6 +517,7 @@ class USVEnv(EnvBase):
         """Every tensor of the simulation state (boats, maps, RNG), for checkpoints."""
         state = {k: getattr(self, k).clone() for k in self._SIM_STATE}
         state["_rng"] = self._rng.get_state()
+        state["_pool_limit"] = torch.tensor(self.map_pool_limit)
         return state
 
     def set_sim_state(self, state: dict[str, torch.Tensor]) -> None:
@@ -505,6 +525,8 @@ class USVEnv(EnvBase):
         for k in self._SIM_STATE:
             setattr(self, k, state[k].to(self.device).clone())
         self._rng.set_state(state["_rng"])
+        if "_pool_limit" in state:
+            self._pool_limit = int(state["_pool_limit"])
         if self._per_boat_maps:
             self._obstacles = self._pool.index_maps(self._map_index)
 

@@ -8,6 +8,7 @@ from usv_torchrl.planning.shortest_path import (
     path_exists,
     shortest_path,
 )
+from usv_torchrl.planning.potential_field import PotentialFieldPolicy  # noqa: F401  (APF baseline)
 
 __all__ = [
     "CLEARANCE_TOL",

@@ -1,5 +1,6 @@
 """Figures: planned paths on the map, return curves, per-step path series (matplotlib, PNG)."""
 
+from usv_torchrl.plotting.contact_sheet import plot_contact_sheet
 from usv_torchrl.plotting.figures import (
     plot_path_on_map,
     plot_return_curve,
@@ -9,6 +10,7 @@ from usv_torchrl.plotting.figures import (
 )
 
 __all__ = [
+    "plot_contact_sheet",
     "plot_path_on_map",
     "plot_return_curve",
     "plot_return_curves",

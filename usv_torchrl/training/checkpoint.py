@@ -51,3 +51,33 @@ def resolve_checkpoint(path: str | os.PathLike) -> Path:
 
 def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     return torch.load(resolve_checkpoint(path), map_location="cpu", weights_only=False)
+
+
+#: ``format`` of an exported actor file (see :func:`export_actor`).
+ACTOR_FORMAT = "usv_torchrl.actor/1"
+
+
+def export_actor(checkpoint: str | os.PathLike, out_path: str | os.PathLike, **info: Any) -> Path:
+    """Write the deterministic actor of a training checkpoint as a small standalone file.
+
+    Keeps what ``usv_torchrl.evaluate`` needs to rebuild and run the actor (the algo section of
+    the config, the observation size, the env options, the actor weights) and drops optimizers,
+    critics, buffers and collector state. ``info`` (e.g. the training command) is stored under
+    ``"trained"`` beside the run's counters.
+    """
+    state = load_checkpoint(checkpoint)
+    if state.get("format") == ACTOR_FORMAT:
+        raise ValueError(f"{checkpoint} is already an exported actor file")
+    algorithm = state["algorithm"]
+    if "actor" not in algorithm:
+        raise ValueError(f"{checkpoint}: this algorithm family has no single actor to export")
+    exported = {
+        "format": ACTOR_FORMAT,
+        "config": {"algo": state["config"]["algo"], "seed": state["config"].get("seed")},
+        "observation_dim": int(state["observation_dim"]),
+        "env_options": dict(state["env_options"]),
+        "scenario": state.get("scenario"),
+        "actor": {k: v.detach().clone() for k, v in algorithm["actor"].items()},
+        "trained": dict(info, counters=dict(state.get("counters", {})), source=str(checkpoint)),
+    }
+    return save_checkpoint(out_path, exported)

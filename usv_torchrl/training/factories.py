@@ -49,7 +49,27 @@ def load_scenario(cfg: DictConfig) -> Scenario:
         return Scenario.from_yaml(cfg.scenario_file)
     data = OmegaConf.to_container(cfg.scenario, resolve=True)
     name = data.get("name", "scenario") if isinstance(data, dict) else "scenario"
+    if isinstance(data, dict) and "generator" in data:
+        raise ValueError(f"conf/scenario/{name}.yaml describes generated maps, not one map: use load_map_pool(cfg)")
     return Scenario.from_dict(data, source=f"conf/scenario/{name}.yaml")
+
+
+def load_map_pool(cfg: DictConfig):
+    """For a generated scenario (``scenario=random``): ``(pool, held_out, generator_config)``.
+
+    ``pool`` is what training resets draw from (ordered easy to hard), ``held_out`` the
+    ``eval.suite_maps`` maps of the periodic evaluations. ``None`` for a fixed-map run.
+    """
+    from usv_torchrl.training.map_pool import generator_config, is_generated, map_pool, validation_maps
+
+    if cfg.get("scenario_file"):
+        return None
+    data = OmegaConf.to_container(cfg.scenario, resolve=True)
+    if not is_generated(data):
+        return None
+    name = data.get("name", "random")
+    gen = generator_config(data, source=f"conf/scenario/{name}.yaml")
+    return map_pool(gen, name=name), validation_maps(gen, int(cfg.eval.suite_maps), name=f"{name}_heldout"), gen
 
 
 def make_environment(
@@ -97,6 +117,7 @@ def make_collectors(cfg: DictConfig, policy, scenario: Scenario, envs: Sequence[
     """One collector per search direction: boats from the start to the goal, and (with
     ``algo.collectors: 2``) boats from the goal to the start. All share ``policy`` by reference,
     so every gradient step is seen by both at once (in-process collectors: no weight copies).
+    ``policy`` may also be a list with one policy per collector.
     """
     k = int(cfg.algo.collectors)
     if k not in (1, 2):
@@ -105,17 +126,18 @@ def make_collectors(cfg: DictConfig, policy, scenario: Scenario, envs: Sequence[
         envs = [make_environment(cfg, scenario, direction=d) for d in DIRECTIONS[:k]]
     frames_per_batch = int(cfg.env.num_envs) * int(cfg.env.steps_per_batch)
     warmup = int(cfg.algo.warmup_frames) // k
+    policies = list(policy) if isinstance(policy, (list, tuple)) else [policy] * len(envs)
     return [
         Collector(
             env,
-            policy,
+            pol,
             frames_per_batch=frames_per_batch,
             total_frames=-1,
             init_random_frames=warmup if warmup > 0 else None,
             auto_register_policy_transforms=False,
             device=cfg.device,
         )
-        for env in envs
+        for env, pol in zip(envs, policies)
     ]
 
 

@@ -114,6 +114,8 @@ def update_step(
     batch: TensorDictBase,
     buffer: TensorDictPrioritizedReplayBuffer | None = None,
     max_grad_norm: float | None = None,
+    actor_loss_fn=None,
+    step_actor: bool = True,
 ) -> dict[str, float]:
     """One DDPG gradient step on a sampled ``batch``, then soft target update and priority write-back.
 
@@ -128,9 +130,13 @@ def update_step(
     ``|delta|``), ``q_value`` (mean ``Q(s, a)`` of the batch), and
     ``grad_norm_actor``/``grad_norm_critic`` (before clipping) when
     ``max_grad_norm`` is set.
+
+    ``actor_loss_fn(loss_td, batch) -> tensor`` replaces the actor loss (imitation adds a
+    behaviour-cloning term to it); it must put gradients on the actor only. With
+    ``step_actor=False`` only the critic (and the targets) move.
     """
     loss_td = loss(batch)
-    loss_actor = loss_td["loss_actor"]
+    loss_actor = loss_td["loss_actor"] if actor_loss_fn is None else actor_loss_fn(loss_td, batch)
     loss_value = loss_td["loss_value"]
 
     actor_opt.zero_grad(set_to_none=True)
@@ -143,7 +149,8 @@ def update_step(
         gn_critic = nn.utils.clip_grad_norm_(_params_of(critic_opt), float(max_grad_norm))
         metrics["grad_norm_actor"] = float(gn_actor)
         metrics["grad_norm_critic"] = float(gn_critic)
-    actor_opt.step()
+    if step_actor:
+        actor_opt.step()
     critic_opt.step()
     target_updater.step()
 

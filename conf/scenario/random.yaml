@@ -1,0 +1,16 @@
+# random: procedurally generated 20 x 20 maps, 20-40 mixed obstacles (usv_torchrl/training/map_pool.py).
+# The run builds a pool of `n_maps` solvable maps with the seeded generator; every reset draws a
+# new map per boat from it. Periodic evaluations use `eval.suite_maps` held-out maps (other seeds).
+name: random
+generator:
+  n_maps: 2000
+  seed: 0
+  size: [20.0, 20.0]
+  n_obstacles: [20, 40]
+  kinds: [circle, rect, triangle]
+  radius_range: [0.4, 1.5]   # circle radius, rect half-side, triangle circumradius (m)
+  start: null                # null: (1, 1); "random": drawn per map; or [x, y]
+  goal: null                 # null: (W - 1, H - 1); "random"; or [x, y]
+  clearance: 1.0             # obstacles keep this far from start and goal (m)
+  goal_radius: 0.5
+  safety_radius: 0.0

@@ -1,0 +1,178 @@
+"""Training on generated maps (issue 5): the map pool, its curriculum, TD3, the generalist preset, export."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+
+from usv_torchrl.envs import USVEnv
+from usv_torchrl.scenario import Circle, Scenario, ScenarioError
+from usv_torchrl.train import train
+from usv_torchrl.training.checkpoint import ACTOR_FORMAT, export_actor, load_checkpoint
+from usv_torchrl.training.factories import load_config, load_map_pool, load_scenario
+from usv_torchrl.training.map_pool import (
+    GeneratorConfig, curriculum_limit, generator_config, map_pool, validation_maps,
+)
+
+SMALL = GeneratorConfig(n_maps=12, seed=3, n_obstacles=[2, 8])
+
+
+# ---------------------------------------------------------------------------------- map pool
+def test_pool_is_ordered_by_obstacle_count_and_reproducible():
+    a, b = map_pool(SMALL), map_pool(SMALL)
+    counts = [len(s.obstacles) for s in a]
+    assert counts == sorted(counts)
+    assert min(counts) >= 2 and max(counts) <= 8 and len(a) == 12
+    assert [s.to_dict() for s in a] == [s.to_dict() for s in b]  # same seed: same maps, bit for bit
+    other = map_pool(GeneratorConfig(n_maps=12, seed=4, n_obstacles=[2, 8]))
+    assert [s.to_dict()["obstacles"] for s in a] != [s.to_dict()["obstacles"] for s in other]
+
+
+def test_held_out_maps_never_repeat_a_training_map():
+    pool = {json.dumps(s.to_dict()["obstacles"]) for s in map_pool(SMALL)}
+    held_out = [json.dumps(s.to_dict()["obstacles"]) for s in validation_maps(SMALL, 12)]
+    assert len(held_out) == 12 and not pool & set(held_out)
+
+
+def test_generator_section_errors_name_the_file_and_field():
+    with pytest.raises(ScenarioError, match=r"random\.yaml.*generator\.n_mpas|generator\.n_mpas.*random\.yaml"):
+        generator_config({"generator": {"n_mpas": 10}}, source="conf/scenario/random.yaml")
+    with pytest.raises(ScenarioError, match="generator.n_maps"):
+        generator_config({"generator": {"n_maps": 0}}, source="conf/scenario/random.yaml")
+    with pytest.raises(ScenarioError, match="generator"):
+        generator_config({"generator": {"kinds": ["hexagon"]}}, source="x.yaml")
+
+
+def test_random_scenario_config_gives_a_pool_not_one_map():
+    cfg = load_config(overrides=["scenario=random", "scenario.generator.n_maps=5",
+                                 "scenario.generator.n_obstacles=[1,3]", "eval.suite_maps=4"])
+    pool, held_out, gen = load_map_pool(cfg)
+    assert len(pool) == 5 and len(held_out) == 4 and gen.n_maps == 5
+    with pytest.raises(ValueError, match="load_map_pool"):
+        load_scenario(cfg)
+    assert load_map_pool(load_config()) is None  # a fixed-map run
+
+
+# ---------------------------------------------------------------------------------- curriculum
+@pytest.mark.parametrize(
+    "progress, expected",
+    [(0.0, 20), (0.25, 60), (0.5, 100), (1.0, 100), (0.1, 36)],  # 20 + 80 * progress / 0.5
+)
+def test_curriculum_limit_grows_linearly_over_the_ramp(progress, expected):
+    assert curriculum_limit(100, progress, start_fraction=0.2, ramp=0.5) == expected
+
+
+def test_curriculum_limit_off_and_bad_values():
+    assert curriculum_limit(7, 0.0, start_fraction=1.0, ramp=0.5) == 7
+    assert curriculum_limit(7, 0.0, start_fraction=0.01, ramp=0.5) == 1  # never empty
+    with pytest.raises(ValueError, match="start_fraction"):
+        curriculum_limit(7, 0.0, start_fraction=0.0, ramp=0.5)
+    with pytest.raises(ValueError, match="ramp"):
+        curriculum_limit(7, 0.0, start_fraction=0.5, ramp=0.0)
+
+
+def _two_maps():
+    free = Scenario(size=(10.0, 10.0), start=(1.0, 1.0), goal=(9.0, 9.0), obstacles=(), name="free")
+    one = Scenario(size=(10.0, 10.0), start=(2.0, 1.0), goal=(9.0, 9.0),
+                   obstacles=(Circle(center=(5.0, 5.0), radius=1.0),), name="one")
+    return [free, one]
+
+
+def test_pool_limit_restricts_per_reset_draws_and_survives_a_sim_state_round_trip():
+    pool = _two_maps()
+    env = USVEnv(pool, batch_size=[32], map_sampling="per_reset", k_nearest=1)
+    env.set_seed(0)
+    assert env.map_pool_limit == 2
+    env.set_map_pool_limit(1)
+    for _ in range(3):
+        td = env.reset()
+        assert (td["position"] == torch.tensor([1.0, 1.0])).all()  # only the first map's start
+    state = env.get_sim_state()
+    env.set_map_pool_limit(2)
+    starts = {tuple(p) for p in env.reset()["position"].tolist()}
+    assert starts == {(1.0, 1.0), (2.0, 1.0)}
+    env.set_sim_state(state)
+    assert env.map_pool_limit == 1
+    with pytest.raises(ValueError, match=r"map pool limit must lie in \[1, 2\]"):
+        env.set_map_pool_limit(3)
+
+
+# ---------------------------------------------------------------------------------- training
+TINY = [
+    "env.num_envs=4", "env.steps_per_batch=4", "env.max_steps=30", "algo.warmup_frames=64",
+    "algo.batch_size=32", "algo.actor_hidden=[32,32]", "algo.critic_hidden=[32,32]",
+    "progress=false", "threads=1", "logger=none",
+]
+
+
+def test_td3_trains_and_delays_the_actor(tmp_path):
+    cfg = load_config(overrides=["algo.family=td3", "algo.td3.policy_delay=3", "episodes=6",
+                                 "eval.interval_episodes=100", f"run_dir={tmp_path}", *TINY])
+    from usv_torchrl.algorithms import make_algorithm
+    from usv_torchrl.training.factories import make_environment
+
+    scenario = load_scenario(cfg)
+    algo = make_algorithm(cfg, [make_environment(cfg, scenario)])
+    from torchrl.collectors import Collector
+
+    batch = next(iter(Collector(algo.envs[0], algo.policy, frames_per_batch=64, total_frames=-1)))
+    algo.store([batch])
+    actor_before = [p.detach().clone() for p in algo.actor.parameters()]
+    algo.update(0.0)
+    algo.update(0.0)  # updates 1 and 2: critic only
+    assert all(torch.equal(a, b) for a, b in zip(actor_before, algo.actor.parameters()))
+    algo.update(0.0)  # update 3: the actor steps
+    assert any(not torch.equal(a, b) for a, b in zip(actor_before, algo.actor.parameters()))
+
+    result = train(cfg)
+    assert result["algo"] == "improved_ddpg" and result["updates"] > 0
+    assert load_checkpoint(tmp_path)["algorithm"]["updates"] == result["updates"]
+
+
+def test_generalist_preset_composes():
+    cfg = load_config(overrides=["+experiment=generalist"])
+    assert cfg.algo.name == "generalist" and cfg.scenario.name == "random"
+    assert cfg.env.k_nearest == 8 and cfg.frames is not None
+    assert cfg.scenario.generator.n_obstacles == [20, 40]
+
+
+def test_generalist_trains_on_a_pool_with_curriculum_evaluates_held_out_maps_and_exports(tmp_path):
+    pytest.importorskip("usv_torchrl.evaluation.suite")
+    run = tmp_path / "run"
+    cfg = load_config(overrides=[
+        "+experiment=generalist", "scenario.generator.n_maps=6", "scenario.generator.n_obstacles=[1,6]",
+        "eval.suite_maps=3", "eval.interval_episodes=10", "checkpoint.interval_episodes=1000",
+        "curriculum.start_fraction=0.34", "curriculum.ramp=0.5", "frames=1200", "episodes=100000",
+        "algo.imitation.demo_frames=256", "algo.imitation.pretrain_updates=5", f"run_dir={run}", *TINY,
+        "algo.warmup_frames=0",
+    ])
+    result = train(cfg)
+    assert result["maps"] == 3 and 0.0 <= result["success_rate"] <= 1.0
+    assert (run / "figures" / "contact_sheet.png").stat().st_size > 0
+    evals = (run / "evals.csv").read_text().splitlines()
+    header = evals[0].split(",")
+    rows = [dict(zip(header, line.split(","))) for line in evals[1:]]
+    limits = [int(r["map_pool_limit"]) for r in rows]
+    assert limits == sorted(limits) and limits[0] < 6  # the pool grew from its easy prefix
+    assert all(r["success_rate"] != "" for r in rows)
+
+    out = export_actor(run, tmp_path / "actor.pt", note="test")
+    exported = torch.load(out, weights_only=False)
+    assert exported["format"] == ACTOR_FORMAT and exported["trained"]["note"] == "test"
+    assert "loss" not in exported and "collectors" not in exported
+    assert out.stat().st_size < (run / "checkpoints" / "last.pt").stat().st_size
+
+    from usv_torchrl.evaluate import load_actor
+
+    actor, _ = load_actor(out)
+    trained, _ = load_actor(run)
+    obs = torch.randn(5, exported["observation_dim"])
+    from tensordict import TensorDict
+
+    a = actor(TensorDict({"observation": obs}, [5]))["action"]
+    b = trained(TensorDict({"observation": obs}, [5]))["action"]
+    assert torch.equal(a, b)
+    with pytest.raises(ValueError, match="already an exported actor"):
+        export_actor(out, tmp_path / "again.pt")

@@ -1,0 +1,85 @@
+"""The residual actor (potential field + learned correction) and the critic-first schedule."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from usv_torchrl.agents.residual import ResidualActor, make_residual_actor
+from usv_torchrl.envs import USVEnv
+from usv_torchrl.envs.kinematics import KinematicLimits
+from usv_torchrl.planning.potential_field import PotentialFieldPolicy
+from usv_torchrl.scenario.generator import random_scenarios
+from usv_torchrl.train import train
+from usv_torchrl.training.factories import load_config
+
+MAPS = random_scenarios(4, seed=5, n_obstacles=(10, 20))
+
+
+def _obs(k=8, n=16):
+    env = USVEnv(MAPS, batch_size=[4], k_nearest=k)
+    td = env.rollout(n // 4, break_when_any_done=False)
+    return td["observation"].reshape(-1, env.observation_dim), env
+
+
+def test_starts_as_the_potential_field_and_stays_in_bounds():
+    obs, env = _obs()
+    actor = make_residual_actor(env.observation_dim, 8, 10.0, KinematicLimits(), hidden=(32, 32), scale=1.0)
+    prior = PotentialFieldPolicy(8, 10.0, KinematicLimits()).actions(obs)
+    a = actor(TensorDict({"observation": obs}, [obs.shape[0]]))["action"]
+    assert (a - prior).abs().max() < 0.02  # the correction starts near zero
+    actor.net[-1].bias.data.fill_(10.0)  # a saturated correction: still within the bounds
+    a = actor(TensorDict({"observation": obs}, [obs.shape[0]]))["action"]
+    assert a.min() >= -1.0 and a.max() <= 1.0
+
+
+def test_gradient_reaches_the_correction_when_the_prior_is_on_the_bound():
+    obs, env = _obs()
+    actor = make_residual_actor(env.observation_dim, 8, 10.0, KinematicLimits(), hidden=(16,), scale=2.0)
+    actor.net[-1].bias.data.fill_(5.0)  # prior + 2 * tanh(5) > 1 on the throttle: clipped
+    td = actor(TensorDict({"observation": obs}, [obs.shape[0]]))
+    assert (td["action"][:, 1] == 1.0).all()
+    td["action"].sum().backward()
+    assert actor.net[-1].weight.grad.abs().sum() > 0  # straight-through: a plain clamp gives 0 here
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="scale"):
+        ResidualActor(PotentialFieldPolicy(1), torch.nn.Linear(19, 2), scale=0.0)
+    with pytest.raises(ValueError, match="expects 47"):
+        make_residual_actor(20, 8, 10.0, KinematicLimits())
+
+
+TINY = [
+    "env.num_envs=4", "env.steps_per_batch=4", "env.max_steps=30", "algo.warmup_frames=0",
+    "algo.batch_size=32", "algo.actor_hidden=[32,32]", "algo.critic_hidden=[32,32]",
+    "progress=false", "threads=1", "logger=none", "episodes=6", "eval.interval_episodes=100",
+]
+
+
+def test_critic_first_then_actor_and_the_checkpoint_rebuilds_the_residual_actor(tmp_path):
+    cfg = load_config(overrides=["algo.residual.enabled=true", "algo.actor_start_updates=2", "env.k_nearest=3",
+                                 f"run_dir={tmp_path}", *TINY])
+    from torchrl.collectors import Collector
+
+    from usv_torchrl.algorithms import make_algorithm
+    from usv_torchrl.training.factories import load_scenario, make_environment
+
+    algo = make_algorithm(cfg, [make_environment(cfg, load_scenario(cfg))])
+    assert isinstance(algo.actor, ResidualActor)
+    algo.store([next(iter(Collector(algo.envs[0], algo.policy, frames_per_batch=64, total_frames=-1)))])
+    before = [p.detach().clone() for p in algo.actor.parameters()]
+    algo.update(0.0), algo.update(0.0)  # critic only
+    assert all(torch.equal(a, b) for a, b in zip(before, algo.actor.parameters()))
+    algo.update(0.0)
+    assert any(not torch.equal(a, b) for a, b in zip(before, algo.actor.parameters()))
+
+    train(cfg)
+    from usv_torchrl.evaluate import load_actor
+
+    actor, state = load_actor(tmp_path)
+    assert isinstance(actor, ResidualActor) and state["algorithm"]["updates"] > 0
+    obs = torch.randn(3, state["observation_dim"])
+    a = actor(TensorDict({"observation": obs}, [3]))["action"]
+    assert a.shape == (3, 2) and a.abs().max() <= 1.0

@@ -1,0 +1,92 @@
+"""Learning from a demonstrator: DAgger-style labels and a behaviour-cloning term for DDPG.
+
+The demonstrator is the classical stack of ``usv_torchrl.planning.path_follower`` (shortest path
+on the grown map + pure pursuit), which knows the whole training map. It is used three ways:
+
+1. demonstrations: before training, its (noise-perturbed) rollouts fill the replay buffer, each
+   transition labelled with its clean action (noise injection widens the states it covers);
+2. labels: every state the collectors visit during training gets the demonstrator's action under
+   ``"expert_action"`` (DAgger: the learner's own states, the expert's answers);
+3. the actor loss: ``rl_weight * (-Q(s, pi(s)) / mean|Q|) + bc_weight * |pi(s) - a_expert|^2``
+   (the normalised form of TD3+BC, Fujimoto & Gu 2021), on every sampled batch.
+
+The critic learns from the rewards as in plain DDPG. At test time the actor runs alone, on
+its observation only: nothing of the demonstrator or of the map is left.
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModuleBase, TensorDictSequential
+
+from usv_torchrl.envs.usv_env import USVEnv
+from usv_torchrl.planning.path_follower import PathFollowerPolicy, planned_paths
+
+EXPERT_KEY = "expert_action"
+
+
+class NoisyExpert(TensorDictModuleBase):
+    """Acts with the labelled expert action plus clipped Gaussian noise (the label stays clean)."""
+
+    in_keys = [EXPERT_KEY]
+    out_keys = ["action"]
+
+    def __init__(self, noise: float) -> None:
+        super().__init__()
+        if noise < 0:
+            raise ValueError(f"algo.imitation.demo_noise must be >= 0, got {noise!r}")
+        self.noise = float(noise)
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        a = td.get(EXPERT_KEY)
+        td.set("action", (a + self.noise * torch.randn_like(a)).clamp(-1.0, 1.0))
+        return td
+
+
+class Imitation:
+    """The demonstrator of a run's training maps, and the imitation-regularised actor loss."""
+
+    def __init__(self, imitation_cfg, envs: list[USVEnv], actor) -> None:
+        self.cfg = imitation_cfg
+        self.actor = actor
+        if float(imitation_cfg.bc_weight) < 0 or float(imitation_cfg.rl_weight) < 0:
+            raise ValueError("algo.imitation.bc_weight and rl_weight must be >= 0")
+        # Every env of a run holds the same maps (one pool): plan them once.
+        self.paths = planned_paths(envs[0].scenarios, margin=float(imitation_cfg.margin))
+        self.labellers = [self.labeller(env) for env in envs]
+
+    def labeller(self, env: USVEnv) -> PathFollowerPolicy:
+        return PathFollowerPolicy.from_env(env, paths=self.paths, lookahead=float(self.cfg.lookahead),
+                                           out_key=EXPERT_KEY)
+
+    def collector_policy(self, i: int, policy: TensorDictModuleBase) -> TensorDictSequential:
+        """Collector ``i``'s policy: label the state with the expert's action, then act with ``policy``."""
+        return TensorDictSequential(self.labellers[i], policy)
+
+    @torch.no_grad()
+    def demonstrations(self, envs: list[USVEnv], frames: int, keys) -> TensorDict:
+        """About ``frames`` demonstrator transitions (split over the envs' directions), flat."""
+        out = []
+        per_env = max(1, int(frames) // len(envs))
+        for i, env in enumerate(envs):
+            # A separate env instance: the collectors' envs (and their carried observations) stay as they are.
+            demo_env = USVEnv(env.scenarios, batch_size=env.batch_size, device=env.device, **env.options())
+            demo_env.set_seed(10_000 + i)
+            steps = max(1, per_env // env.batch_size[0])
+            policy = TensorDictSequential(self.labeller(demo_env), NoisyExpert(float(self.cfg.demo_noise)))
+            td = demo_env.rollout(steps, policy, break_when_any_done=False)
+            out.append(td.select(*keys).reshape(-1))
+        return torch.cat(out)
+
+    def actor_loss(self, loss_td: TensorDictBase, batch: TensorDictBase, rl_weight: float | None = None) -> torch.Tensor:
+        """``rl_weight * loss_actor / mean|Q| + bc_weight * mean |pi(s) - a_expert|^2``."""
+        rl = float(self.cfg.rl_weight) if rl_weight is None else float(rl_weight)
+        pred = self.actor(batch.select("observation").clone(False)).get("action")
+        bc = (pred - batch.get(EXPERT_KEY)).pow(2).sum(-1).mean()
+        total = float(self.cfg.bc_weight) * bc
+        if rl > 0:
+            q_scale = loss_td["pred_value"].detach().abs().mean().clamp_min(1e-3)
+            total = total + rl * loss_td["loss_actor"] / q_scale
+        self.last_bc = float(bc.detach())
+        return total

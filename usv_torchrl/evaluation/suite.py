@@ -1,0 +1,327 @@
+"""Held-out evaluation suite: one policy, many maps at once (zero-shot planning).
+
+Every map gets one boat in a single batched ``USVEnv`` (``map_sampling="fixed"``, one map per
+boat), all boats roll out the deterministic policy from their map's start towards its goal, and
+each boat's first episode (up to its first ``done``) is scored against the map's reference
+shortest path. Definitions of every key: ``docs/metrics.md`` (section "Evaluation suite").
+
+    scenarios = generated_suite(200, seed=2026)            # or load_scenario_dir("maps/")
+    result = suite_evaluation(actor, scenarios, env_options, policy_name="improved_ddpg")
+    result.aggregate["success_rate"], result.per_map[0]["path_ratio"]
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+import torch
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from usv_torchrl.envs.usv_env import USVEnv
+from usv_torchrl.evaluation.greedy import clearance_function
+from usv_torchrl.evaluation.paths import json_float, path_clearance, segment_lengths
+from usv_torchrl.planning.shortest_path import NoPathError, shortest_path
+from usv_torchrl.scenario import Scenario
+from usv_torchrl.scenario.generator import random_scenarios
+
+__all__ = [
+    "OUTCOMES",
+    "PER_MAP_KEYS",
+    "AGGREGATE_KEYS",
+    "SuiteResult",
+    "suite_env_options",
+    "make_suite_env",
+    "suite_evaluation",
+    "reference_suite",
+    "aggregate_metrics",
+    "generated_suite",
+    "load_scenario_dir",
+]
+
+#: values of a per-map ``outcome``
+OUTCOMES = ("success", "collision", "timeout")
+
+#: keys of every per-map dict
+PER_MAP_KEYS = (
+    "scenario", "outcome", "success", "collision", "timeout", "steps", "path_length",
+    "reference_length", "path_ratio", "min_clearance", "mean_abs_heading_change_deg",
+    "max_heading_change_deg", "final_goal_distance", "n_obstacles",
+)
+
+#: keys of every aggregate dict
+AGGREGATE_KEYS = (
+    "policy", "maps", "successes", "collisions", "timeouts", "success_rate", "collision_rate",
+    "timeout_rate", "median_path_ratio", "p90_path_ratio", "mean_path_ratio", "max_path_ratio",
+    "mean_abs_heading_change_deg", "max_heading_change_deg", "mean_steps_success",
+    "mean_min_clearance_success", "mean_reference_length",
+)
+
+SCENARIO_SUFFIXES = (".yaml", ".yml")
+
+
+@dataclass
+class SuiteResult:
+    """Per-map metrics, their aggregate, and each map's trajectory ``[T + 1, 2]`` (start first)."""
+
+    per_map: list[dict[str, Any]]
+    aggregate: dict[str, Any]
+    trajectories: list[np.ndarray]
+
+    @property
+    def outcomes(self) -> list[str]:
+        """The per-map outcomes, in map order."""
+        return [m["outcome"] for m in self.per_map]
+
+
+# ----------------------------------------------------------------------------------------------
+# maps
+# ----------------------------------------------------------------------------------------------
+
+
+def generated_suite(n_maps: int, seed: int, **generator_kwargs) -> list[Scenario]:
+    """``n_maps`` seeded random maps named ``heldout_<seed>_<i>`` (``random_scenarios`` kwargs)."""
+    if n_maps < 1:
+        raise ValueError(f"n_maps must be >= 1, got {n_maps}")
+    generator_kwargs.pop("name", None)  # the names identify the suite: always heldout_<seed>_<i>
+    return random_scenarios(int(n_maps), int(seed), name=f"heldout_{seed}", **generator_kwargs)
+
+
+def load_scenario_dir(path: str | Path) -> list[Scenario]:
+    """Every ``*.yaml`` / ``*.yml`` scenario in ``path``, sorted by file name.
+
+    A file without a ``name`` is named after its stem. Raises ``FileNotFoundError`` naming the
+    directory when it is missing or holds no scenario file, and ``ScenarioError`` naming the
+    file for an invalid one.
+    """
+    d = Path(path)
+    if not d.is_dir():
+        what = "is not a directory" if d.exists() else "does not exist"
+        raise FileNotFoundError(f"scenario_dir {str(path)!r} {what}")
+    files = sorted((p for p in d.iterdir() if p.is_file() and p.suffix.lower() in SCENARIO_SUFFIXES),
+                   key=lambda p: p.name)
+    if not files:
+        raise FileNotFoundError(f"scenario_dir {str(path)!r} holds no scenario file (*.yaml, *.yml)")
+    out = []
+    for f in files:
+        s = Scenario.from_yaml(f)
+        out.append(s if s.name is not None else dataclasses.replace(s, name=f.stem))
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# rollout
+# ----------------------------------------------------------------------------------------------
+
+
+def suite_env_options(env_options: dict[str, Any], max_steps: int | None = None) -> dict[str, Any]:
+    """``env_options`` with the suite's fixed settings: one boat per map, start -> goal, facing it."""
+    options = dict(env_options)
+    # Zero-shot planning from a fixed, reproducible initial state: no random heading, no map
+    # resampling, every boat on its own map.
+    options.update(direction="forward", map_sampling="fixed", initial_heading="goal",
+                   initial_heading_noise_deg=0.0)
+    if max_steps is not None:
+        options["max_steps"] = int(max_steps)
+    return options
+
+
+def make_suite_env(
+    scenarios: Sequence[Scenario], env_options: dict[str, Any], max_steps: int | None = None,
+    device: str | torch.device = "cpu",
+) -> USVEnv:
+    """The batched env of a suite: boat ``i`` on ``scenarios[i]`` (see :func:`suite_env_options`)."""
+    scenarios = list(scenarios)
+    if not scenarios:
+        raise ValueError("an evaluation suite needs at least one scenario")
+    options = suite_env_options(env_options, max_steps)
+    return USVEnv(scenarios, batch_size=[len(scenarios)], device=device, **options)
+
+
+def _first_episode(td) -> dict[str, np.ndarray]:
+    """Per boat: index of its first done step, outcome flags, and heading-change jitter (vectorised)."""
+    nxt = td.get("next")
+    done = nxt.get("done")[..., 0].cpu()  # [N, T]
+    n, t = done.shape
+    rows = torch.arange(n)
+    first = torch.where(done.any(1), done.int().argmax(1), torch.full((n,), t - 1))
+    success = nxt.get("success")[..., 0].cpu()[rows, first]
+    collision = nxt.get("collision")[..., 0].cpu()[rows, first] & ~success
+    dpsi = nxt.get("heading_change")[..., 0].cpu().double().abs()  # [N, T] rad
+    within = torch.arange(t).unsqueeze(0) <= first.unsqueeze(1)
+    steps = first + 1
+    mean_dpsi = torch.where(within, dpsi, 0.0).sum(1) / steps
+    max_dpsi = torch.where(within, dpsi, 0.0).amax(1)
+    return {
+        "last": first.numpy(),
+        "success": success.numpy(),
+        "collision": collision.numpy(),
+        "mean_dpsi_deg": np.degrees(mean_dpsi.numpy()),
+        "max_dpsi_deg": np.degrees(max_dpsi.numpy()),
+        "positions": nxt.get("position").cpu().double().numpy(),  # [N, T, 2]
+    }
+
+
+def _reference(scenario: Scenario) -> tuple[float | None, np.ndarray | None]:
+    try:
+        length, points = shortest_path(scenario)
+    except NoPathError:
+        return None, None
+    return float(length), points
+
+
+def _min_clearance(scenario: Scenario, points: np.ndarray) -> float | None:
+    return json_float(path_clearance(points, clearance_function(scenario)))
+
+
+def _polyline_length(points: np.ndarray) -> float:
+    return float(segment_lengths(points).sum()) if len(points) > 1 else 0.0
+
+
+@torch.no_grad()
+def suite_evaluation(
+    policy,
+    scenarios: Sequence[Scenario],
+    env_options: dict[str, Any],
+    max_steps: int | None = None,
+    device: str | torch.device = "cpu",
+    *,
+    policy_name: str = "policy",
+    observation_dim: int | None = None,
+    env: USVEnv | None = None,
+) -> SuiteResult:
+    """Roll ``policy`` out deterministically on every map of ``scenarios`` at once and score it.
+
+    ``policy`` reads ``observation`` (and ``direction``, all 0) and writes ``action``;
+    ``env_options`` are ``USVEnv`` options (the observation layout must match the policy's;
+    pass ``observation_dim`` to have a mismatch reported clearly). ``max_steps`` overrides the
+    env's episode length; ``env`` reuses an env from :func:`make_suite_env` built with the same
+    arguments. Each boat is scored on its first episode only: success, collision or timeout,
+    exactly as :func:`usv_torchrl.evaluation.greedy.greedy_evaluation` reads a rollout.
+    """
+    scenarios = list(scenarios)
+    if env is None:
+        env = make_suite_env(scenarios, env_options, max_steps, device)
+    elif env.batch_size[0] != len(scenarios):
+        raise ValueError(f"env has {env.batch_size[0]} boats for {len(scenarios)} maps")
+    if observation_dim is not None and int(observation_dim) != env.observation_dim:
+        raise ValueError(
+            f"the policy expects observations of size {int(observation_dim)} but these env options "
+            f"give {env.observation_dim} (k_nearest={env.config.k_nearest}); a policy trained with "
+            "k_nearest='all' only fits maps with its training map's obstacle count"
+        )
+    env.set_seed(0)
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        td = env.rollout(env.config.max_steps, policy, break_when_any_done=False, break_when_all_done=True)
+    ep = _first_episode(td)
+
+    per_map, trajectories = [], []
+    for i, s in enumerate(scenarios):  # post-processing only: planner and clearance per map
+        last = int(ep["last"][i])
+        traj = np.concatenate([np.asarray(s.start, float)[None], ep["positions"][i, : last + 1]], 0)
+        success, collision = bool(ep["success"][i]), bool(ep["collision"][i])
+        outcome = "success" if success else "collision" if collision else "timeout"
+        goal = np.asarray(s.goal, float)
+        # The boat stops on the edge of the goal disk: the plan ends at the goal itself.
+        plan = np.concatenate([traj, goal[None]], 0) if success else traj
+        ref_len, _ = _reference(s)
+        length = _polyline_length(plan) if success else None
+        ratio = length / ref_len if success and ref_len else None
+        per_map.append({
+            "scenario": s.name or f"map_{i}",
+            "outcome": outcome,
+            "success": success,
+            "collision": collision,
+            "timeout": outcome == "timeout",
+            "steps": last + 1,
+            "path_length": json_float(length),
+            "reference_length": json_float(ref_len),
+            "path_ratio": json_float(ratio),
+            "min_clearance": _min_clearance(s, plan),
+            "mean_abs_heading_change_deg": json_float(ep["mean_dpsi_deg"][i]),
+            "max_heading_change_deg": json_float(ep["max_dpsi_deg"][i]),
+            "final_goal_distance": json_float(np.linalg.norm(traj[-1] - goal)),
+            "n_obstacles": s.n_obstacles,
+        })
+        trajectories.append(traj)
+    aggregate = aggregate_metrics(per_map, policy_name)
+    aggregate["max_steps"] = int(env.config.max_steps)
+    return SuiteResult(per_map, aggregate, trajectories)
+
+
+def reference_suite(scenarios: Sequence[Scenario], policy_name: str = "shortest_path") -> SuiteResult:
+    """The reference planner as a suite: every plan is the shortest path (ratio 1, the lower bound).
+
+    No boat is simulated, so ``steps`` is the number of polyline segments and the heading-change
+    keys are ``None``. A map with no path (impossible for validated scenarios) is a timeout.
+    """
+    per_map, trajectories = [], []
+    for i, s in enumerate(scenarios):
+        ref_len, points = _reference(s)
+        success = points is not None
+        pts = points if success else np.asarray([s.start], float)
+        per_map.append({
+            "scenario": s.name or f"map_{i}",
+            "outcome": "success" if success else "timeout",
+            "success": success,
+            "collision": False,
+            "timeout": not success,
+            "steps": len(pts) - 1,
+            "path_length": json_float(ref_len),
+            "reference_length": json_float(ref_len),
+            "path_ratio": 1.0 if success and ref_len else None,
+            "min_clearance": _min_clearance(s, pts),
+            "mean_abs_heading_change_deg": None,
+            "max_heading_change_deg": None,
+            "final_goal_distance": 0.0 if success else json_float(s.straight_line_length),
+            "n_obstacles": s.n_obstacles,
+        })
+        trajectories.append(pts)
+    aggregate = aggregate_metrics(per_map, policy_name)
+    aggregate["max_steps"] = None
+    return SuiteResult(per_map, aggregate, trajectories)
+
+
+# ----------------------------------------------------------------------------------------------
+# aggregate
+# ----------------------------------------------------------------------------------------------
+
+
+def _mean(values) -> float | None:
+    v = [x for x in values if x is not None]
+    return json_float(np.mean(v)) if v else None
+
+
+def aggregate_metrics(per_map: Sequence[dict[str, Any]], policy_name: str = "policy") -> dict[str, Any]:
+    """Suite-level summary of per-map dicts (keys :data:`AGGREGATE_KEYS`, see ``docs/metrics.md``)."""
+    n = len(per_map)
+    if n == 0:
+        raise ValueError("no per-map results to aggregate")
+    counts = {o: sum(m["outcome"] == o for m in per_map) for o in OUTCOMES}
+    wins = [m for m in per_map if m["success"]]
+    ratios = np.asarray([m["path_ratio"] for m in wins if m["path_ratio"] is not None], float)
+    has = ratios.size > 0
+    return {
+        "policy": str(policy_name),
+        "maps": n,
+        "successes": counts["success"],
+        "collisions": counts["collision"],
+        "timeouts": counts["timeout"],
+        "success_rate": counts["success"] / n,
+        "collision_rate": counts["collision"] / n,
+        "timeout_rate": counts["timeout"] / n,
+        "median_path_ratio": json_float(np.median(ratios)) if has else None,
+        "p90_path_ratio": json_float(np.percentile(ratios, 90)) if has else None,
+        "mean_path_ratio": json_float(ratios.mean()) if has else None,
+        "max_path_ratio": json_float(ratios.max()) if has else None,
+        "mean_abs_heading_change_deg": _mean(m["mean_abs_heading_change_deg"] for m in per_map),
+        "max_heading_change_deg": json_float(max(
+            (m["max_heading_change_deg"] for m in per_map if m["max_heading_change_deg"] is not None),
+            default=None)),
+        "mean_steps_success": _mean(m["steps"] for m in wins),
+        "mean_min_clearance_success": _mean(m["min_clearance"] for m in wins),
+        "mean_reference_length": _mean(m["reference_length"] for m in per_map),
+    }

@@ -1,0 +1,137 @@
+"""Global planner + tracker: the shortest path on a grown map, followed by pure pursuit.
+
+What a classical USV stack does (plan with the whole map, then track the plan under the boat's
+kinematics), used two ways: as a baseline on the evaluation suite, and as the demonstrator whose
+transitions seed the generalist's replay buffer and behaviour-cloning warm start.
+
+Plans come from ``usv_torchrl.planning.shortest_path`` on the map with every obstacle grown by a
+margin (so that cutting corners while tracking does not touch the real obstacle); where the
+grown map closes a passage the margin is halved until a plan exists. Tracking is batched torch
+over boats: each boat finds the point of its plan nearest to it, aims at the point
+``lookahead`` metres further along the plan, and steers with the same dead-beat PD law on the
+heading error as the potential-field baseline (the action sets the angular *acceleration*), while
+slowing down for large heading errors so that the turning radius ``v / omega`` shrinks.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Sequence
+
+import numpy as np
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+
+from usv_torchrl.envs.kinematics import KinematicLimits, wrap_angle
+from usv_torchrl.planning.shortest_path import NoPathError, shortest_path
+from usv_torchrl.scenario import Scenario
+
+__all__ = ["PathFollowerPolicy", "planned_paths"]
+
+
+def planned_paths(scenarios: Sequence[Scenario], margin: float = 0.4, min_margin: float = 0.05) -> list[np.ndarray]:
+    """The shortest path of every map, start to goal, with obstacles grown by ``margin`` if possible."""
+    out = []
+    for sc in scenarios:
+        m, path = margin, None
+        while path is None:
+            try:
+                grown = dataclasses.replace(sc, safety_radius=sc.safety_radius + m) if m > 0 else sc
+                _, path = shortest_path(grown)
+            except NoPathError:
+                if m <= 0:
+                    raise
+                m = m / 2 if m / 2 >= min_margin else 0.0
+        out.append(np.asarray(path, dtype=np.float64))
+    return out
+
+
+def _pad(paths: Sequence[np.ndarray]) -> torch.Tensor:
+    """``[M, P, 2]`` waypoints, shorter paths padded by repeating their last point."""
+    p = max(len(x) for x in paths)
+    out = np.empty((len(paths), p, 2))
+    for i, x in enumerate(paths):
+        out[i, : len(x)] = x
+        out[i, len(x):] = x[-1]
+    return torch.as_tensor(out, dtype=torch.float32)
+
+
+class PathFollowerPolicy(TensorDictModuleBase):
+    """Pure pursuit of precomputed plans: reads ``position``, ``heading``, ``speed``, ``angular_velocity``.
+
+    Args:
+        paths: one start-to-goal plan per map (``[P_i, 2]`` arrays, e.g. from :func:`planned_paths`).
+        map_index: callable returning the ``[N]`` map index of every boat (``lambda: env.map_index``).
+        direction: callable returning the ``[N]`` direction (0 forward, 1 backward: follow the plan reversed).
+        limits: the kinematic limits the actions are scaled to.
+        out_key: where the action goes (``"expert_action"`` labels a batch without acting).
+    """
+
+    in_keys = ["position", "heading", "speed", "angular_velocity"]
+    out_keys = ["action"]
+
+    def __init__(self, paths: Sequence[np.ndarray], map_index, direction, limits: KinematicLimits, *,
+                 lookahead: float = 1.5, turn_slowdown_deg: float = 45.0, min_speed_fraction: float = 0.2,
+                 out_key: str = "action") -> None:
+        super().__init__()
+        self.out_keys = [out_key]
+        if lookahead <= 0:
+            raise ValueError(f"lookahead must be > 0, got {lookahead!r}")
+        forward = _pad(paths)
+        backward = _pad([np.asarray(x)[::-1] for x in paths])
+        self.register_buffer("_paths", torch.stack((forward, backward)))  # [2, M, P, 2]
+        seg = self._paths[:, :, 1:] - self._paths[:, :, :-1]
+        self.register_buffer("_seg", seg)
+        length = seg.norm(dim=-1)
+        self.register_buffer("_cum", torch.cat((torch.zeros_like(length[..., :1]), length.cumsum(-1)), -1))
+        self.map_index, self.direction, self.limits = map_index, direction, limits
+        self.lookahead = float(lookahead)
+        self.turn_slowdown = math.radians(turn_slowdown_deg)
+        self.min_speed_fraction = float(min_speed_fraction)
+
+    @classmethod
+    def from_env(cls, env, paths: Sequence[np.ndarray] | None = None, **kw) -> "PathFollowerPolicy":
+        """A follower for every map of ``env`` (planned now unless ``paths`` are given)."""
+        paths = planned_paths(env.scenarios) if paths is None else paths
+        return cls(paths, lambda: env.map_index, lambda: env.direction, env.limits, **kw)
+
+    def target_points(self, position: torch.Tensor) -> torch.Tensor:
+        """``[N, 2]``: the point ``lookahead`` metres along each boat's plan past its nearest point."""
+        d = self.direction().reshape(-1)
+        m = self.map_index().reshape(-1)
+        a = self._paths[d, m, :-1]  # [N, S, 2] segment starts
+        seg, cum = self._seg[d, m], self._cum[d, m]  # [N, S, 2], [N, S + 1]
+        rel = position.unsqueeze(1) - a
+        t = ((rel * seg).sum(-1) / (seg * seg).sum(-1).clamp_min(1e-12)).clamp(0.0, 1.0)
+        gap = (rel - t.unsqueeze(-1) * seg).norm(dim=-1)
+        j = gap.argmin(-1, keepdim=True)  # nearest segment
+        s = cum.gather(1, j) + t.gather(1, j) * (cum.gather(1, j + 1) - cum.gather(1, j))
+        s = torch.minimum(s + self.lookahead, cum[:, -1:])
+        k = (torch.searchsorted(cum.contiguous(), s.contiguous(), right=True) - 1).clamp(0, seg.shape[1] - 1)
+        seg_len = (cum.gather(1, k + 1) - cum.gather(1, k)).clamp_min(1e-12)
+        frac = ((s - cum.gather(1, k)) / seg_len).clamp(0.0, 1.0)
+        start = a.gather(1, k.unsqueeze(-1).expand(-1, 1, 2)).squeeze(1)
+        direction = seg.gather(1, k.unsqueeze(-1).expand(-1, 1, 2)).squeeze(1)
+        return start + frac * direction
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        lim = self.limits
+        position = td.get("position")
+        batch = position.shape[:-1]
+        position = position.reshape(-1, 2)
+        heading = td.get("heading").reshape(-1)
+        speed = td.get("speed").reshape(-1)
+        omega = td.get("angular_velocity").reshape(-1)
+        aim = self.target_points(position) - position
+        error = wrap_angle(torch.atan2(aim[:, 1], aim[:, 0]) - heading)
+        # Dead-beat PD: the angular velocity that turns the whole error in one step, as an acceleration.
+        wanted_omega = (error / lim.dt).clamp(-lim.max_angular_velocity, lim.max_angular_velocity)
+        steer = (wanted_omega - omega) / (lim.max_angular_acceleration * lim.dt)
+        # Slow down for sharp turns (smaller turning radius), full speed when on course.
+        frac = (1.0 - error.abs() / self.turn_slowdown).clamp(self.min_speed_fraction, 1.0)
+        throttle = (frac * lim.max_speed - speed) / (lim.max_acceleration * lim.dt)
+        action = torch.stack((steer, throttle), -1).clamp(-1.0, 1.0)
+        td.set(self.out_keys[0], action.reshape(*batch, 2))
+        return td

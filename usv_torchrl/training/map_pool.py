@@ -1,0 +1,111 @@
+"""Training on a distribution of maps: a pool of generated, solvable maps and its curriculum.
+
+``scenario=random`` (``conf/scenario/random.yaml``) holds a ``generator`` section instead of
+obstacles. The run builds a pool of ``n_maps`` maps with the seeded generator
+(``usv_torchrl.scenario.generator``), every one validated and solvable, and the batched env
+draws one map per boat at every reset (``map_sampling="per_reset"``: the maps live as padded
+obstacle tensors, a reset is one gather, no Python loop per boat). The pool is ordered by
+obstacle count, so a curriculum only has to grow the prefix the env draws from
+(``USVEnv.set_map_pool_limit``).
+
+Held-out maps (periodic evaluation, ``usv_torchrl.evaluate`` suites) come from other seeds than
+the pool's; :func:`validation_maps` derives them so that they never coincide with a pool map.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
+
+from usv_torchrl.scenario import Scenario, ScenarioError
+from usv_torchrl.scenario.generator import GENERATOR_KINDS, random_scenarios
+
+__all__ = ["GeneratorConfig", "is_generated", "generator_config", "map_pool", "validation_maps",
+           "curriculum_limit"]
+
+#: Offset between the pool's seed and the held-out maps' seed (any fixed value works: maps from
+#: different SeedSequence roots are independent draws).
+VALIDATION_SEED_OFFSET = 1_000_003
+
+
+@dataclass
+class GeneratorConfig:
+    """The ``generator`` section of a generated scenario (arguments of ``random_scenario``)."""
+
+    n_maps: int = 2000  # pool size
+    seed: int = 0
+    size: list = field(default_factory=lambda: [20.0, 20.0])
+    n_obstacles: list = field(default_factory=lambda: [20, 40])  # inclusive range per map
+    kinds: list = field(default_factory=lambda: list(GENERATOR_KINDS))
+    radius_range: list = field(default_factory=lambda: [0.4, 1.5])
+    start: Any = None  # None: (1, 1); "random"; or [x, y]
+    goal: Any = None  # None: (W - 1, H - 1); "random"; or [x, y]
+    clearance: float = 1.0
+    goal_radius: float = 0.5
+    safety_radius: float = 0.0
+
+    def generator_kwargs(self) -> dict[str, Any]:
+        d = asdict(self)
+        d.pop("n_maps"), d.pop("seed")
+        d["size"] = tuple(d["size"])
+        d["n_obstacles"] = tuple(d["n_obstacles"])
+        d["kinds"] = tuple(d["kinds"])
+        d["radius_range"] = tuple(d["radius_range"])
+        for k in ("start", "goal"):
+            if d[k] is not None and d[k] != "random":
+                d[k] = tuple(float(v) for v in d[k])
+        return d
+
+
+def is_generated(scenario_cfg: Any) -> bool:
+    """Whether a scenario mapping describes a generated pool (a ``generator`` section)."""
+    return isinstance(scenario_cfg, dict) and "generator" in scenario_cfg
+
+
+def generator_config(scenario_cfg: dict, source: str = "conf/scenario/random.yaml") -> GeneratorConfig:
+    """Validate the ``generator`` section; errors name the file and the field."""
+    section = scenario_cfg.get("generator")
+    if not isinstance(section, dict):
+        raise ScenarioError("'generator' must be a mapping", source=source, field="generator")
+    known = {f.name for f in fields(GeneratorConfig)}
+    unknown = sorted(set(section) - known)
+    if unknown:
+        raise ScenarioError(f"unknown key(s) {unknown}; known: {sorted(known)}", source=source,
+                            field=f"generator.{unknown[0]}")
+    cfg = GeneratorConfig(**section)
+    if not isinstance(cfg.n_maps, int) or cfg.n_maps < 1:
+        raise ScenarioError(f"must be a positive int, got {cfg.n_maps!r}", source=source, field="generator.n_maps")
+    try:  # the generator's own argument checks, on one map
+        random_scenarios(1, seed=cfg.seed, **cfg.generator_kwargs())
+    except ScenarioError as e:
+        raise ScenarioError(f"no map could be generated: {e.problem}", source=source, field="generator") from e
+    except ValueError as e:
+        raise ScenarioError(str(e), source=source, field="generator") from e
+    return cfg
+
+
+def map_pool(cfg: GeneratorConfig, name: str = "random") -> list[Scenario]:
+    """``cfg.n_maps`` solvable maps, ordered by obstacle count (ties: generation order)."""
+    maps = random_scenarios(cfg.n_maps, seed=cfg.seed, name=name, **cfg.generator_kwargs())
+    return sorted(maps, key=lambda s: len(s.obstacles))  # sorted() is stable
+
+
+def validation_maps(cfg: GeneratorConfig, n: int, name: str = "heldout") -> list[Scenario]:
+    """``n`` maps from the same distribution as the pool, from a seed the pool never used."""
+    return random_scenarios(int(n), seed=cfg.seed + VALIDATION_SEED_OFFSET, name=name, **cfg.generator_kwargs())
+
+
+def curriculum_limit(pool_size: int, progress: float, start_fraction: float, ramp: float) -> int:
+    """How many maps of the (easy-first) pool resets may draw from at ``progress`` in [0, 1].
+
+    Grows linearly from ``start_fraction`` of the pool to all of it over the first ``ramp`` of
+    the run; ``start_fraction = 1`` switches the curriculum off.
+    """
+    if not 0.0 < start_fraction <= 1.0:
+        raise ValueError(f"curriculum.start_fraction must lie in (0, 1], got {start_fraction!r}")
+    if not ramp > 0.0:
+        raise ValueError(f"curriculum.ramp must be > 0, got {ramp!r}")
+    t = min(1.0, max(0.0, float(progress)) / ramp)
+    fraction = start_fraction + (1.0 - start_fraction) * t
+    return max(1, min(pool_size, math.ceil(fraction * pool_size - 1e-9)))  # 0.6 * 100 is 60.000...01
