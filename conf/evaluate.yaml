@@ -1,7 +1,7 @@
 # python -m usv_torchrl.evaluate checkpoint=PATH [scenario_file=FILE]
 # Held-out suite (writes suite/per_map.json, suite/aggregate.json, suite/contact_sheet.png):
-#   python -m usv_torchrl.evaluate checkpoint=PATH|apf|shortest_path scenario_dir=DIR
-#   python -m usv_torchrl.evaluate checkpoint=PATH|apf|shortest_path suite.n_maps=200 [suite.seed=2026]
+#   python -m usv_torchrl.evaluate checkpoint=PATH|apf|path_follower|shortest_path scenario_dir=DIR
+#   python -m usv_torchrl.evaluate checkpoint=PATH|apf|path_follower|shortest_path suite.n_maps=200 [suite.seed=2026]
 defaults:
   - base_evaluate
   - _self_

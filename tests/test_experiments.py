@@ -54,8 +54,12 @@ def expand(params) -> list[list[str]]:
     return [list(combo) for combo in itertools.product(*axes)]
 
 
+#: Single-run presets (no sweep): tested where their feature is (tests/test_generalist.py).
+SINGLE_RUN = {"generalist"}
+
+
 def test_every_experiment_file_is_tested():
-    assert {p.stem for p in (CONF_DIR / "experiment").glob("*.yaml")} == set(EXPECTED)
+    assert {p.stem for p in (CONF_DIR / "experiment").glob("*.yaml")} == set(EXPECTED) | SINGLE_RUN
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))

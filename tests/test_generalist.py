@@ -136,6 +136,39 @@ def test_generalist_preset_composes():
     assert cfg.algo.name == "generalist" and cfg.scenario.name == "random"
     assert cfg.env.k_nearest == 8 and cfg.frames is not None
     assert cfg.scenario.generator.n_obstacles == [20, 40]
+    assert cfg.algo.residual.enabled and cfg.algo.warmup_frames == 0
+    paper = load_config()
+    assert not paper.algo.residual.enabled and not paper.algo.imitation.enabled  # improved_ddpg unchanged
+
+
+def test_imitation_fills_the_buffer_with_labelled_demonstrations_and_learns_from_them(tmp_path):
+    cfg = load_config(overrides=[
+        "algo.imitation.enabled=true", "algo.imitation.demo_frames=128", "algo.imitation.pretrain_updates=3",
+        "episodes=4", "eval.interval_episodes=100", f"run_dir={tmp_path}", *TINY, "algo.warmup_frames=0",
+    ])
+    from usv_torchrl.algorithms import make_algorithm
+    from usv_torchrl.training.factories import make_environment
+
+    scenario = load_scenario(cfg)
+    envs = [make_environment(cfg, scenario, direction=d) for d in ("forward", "backward")]
+    algo = make_algorithm(cfg, envs)
+    before = [p.detach().clone() for p in algo.actor.parameters()]
+    metrics = algo.pretrain()
+    assert metrics["demo_frames"] == 128 and len(algo.buffer) == 128 and "bc_error" in metrics
+    sample = algo.buffer.sample()
+    assert sample["expert_action"].shape == sample["action"].shape
+    assert not torch.equal(sample["expert_action"], sample["action"])  # executed with noise, labelled clean
+    assert any(not torch.equal(a, b) for a, b in zip(before, algo.actor.parameters()))
+    # The collectors label their states too, so every stored transition has the expert's answer.
+    from usv_torchrl.training.factories import make_collectors
+
+    batch = next(iter(make_collectors(cfg, [algo.collector_policy(i) for i in range(2)], scenario, envs=envs)[0]))
+    assert "expert_action" in batch.keys()
+    assert "bc_error" in algo.update(0.0)
+
+    bad = load_config(overrides=["algo.imitation.enabled=true", "algo.warmup_frames=64"])
+    with pytest.raises(ValueError, match="warmup_frames=0"):
+        make_algorithm(bad, [make_environment(bad, scenario)])
 
 
 def test_generalist_trains_on_a_pool_with_curriculum_evaluates_held_out_maps_and_exports(tmp_path):
@@ -143,10 +176,9 @@ def test_generalist_trains_on_a_pool_with_curriculum_evaluates_held_out_maps_and
     run = tmp_path / "run"
     cfg = load_config(overrides=[
         "+experiment=generalist", "scenario.generator.n_maps=6", "scenario.generator.n_obstacles=[1,6]",
-        "eval.suite_maps=3", "eval.interval_episodes=10", "checkpoint.interval_episodes=1000",
-        "curriculum.start_fraction=0.34", "curriculum.ramp=0.5", "frames=1200", "episodes=100000",
-        "algo.imitation.demo_frames=256", "algo.imitation.pretrain_updates=5", f"run_dir={run}", *TINY,
-        "algo.warmup_frames=0",
+        "eval.suite_maps=3", "eval.interval_episodes=6", "checkpoint.interval_episodes=1000",
+        "curriculum.start_fraction=0.2", "curriculum.ramp=1.0", "frames=2000", "episodes=100000",
+        f"run_dir={run}", *TINY, "algo.warmup_frames=0", "algo.actor_start_updates=4",
     ])
     result = train(cfg)
     assert result["maps"] == 3 and 0.0 <= result["success_rate"] <= 1.0

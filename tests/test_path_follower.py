@@ -120,3 +120,12 @@ def test_pure_behaviour_cloning_loss_is_the_squared_action_error():
     pred = actor(TensorDict({"observation": obs}, [4]))["action"]
     loss = im.actor_loss(TensorDict({}, []), batch)
     assert loss.item() == pytest.approx(2.0 * pred.pow(2).sum(-1).mean().item(), rel=1e-6)
+
+
+def test_evaluate_runs_it_as_a_builtin_planner():
+    from usv_torchrl.evaluate import evaluate_suite
+
+    agg = evaluate_suite("path_follower", [WALL, OPEN]).aggregate
+    assert agg["policy"] == "path_follower" and agg["maps"] == 2
+    assert agg["success_rate"] == 1.0 and agg["collision_rate"] == 0.0
+    assert 1.0 <= agg["median_path_ratio"] < 1.1

@@ -83,3 +83,13 @@ def test_critic_first_then_actor_and_the_checkpoint_rebuilds_the_residual_actor(
     obs = torch.randn(3, state["observation_dim"])
     a = actor(TensorDict({"observation": obs}, [3]))["action"]
     assert a.shape == (3, 2) and a.abs().max() <= 1.0
+
+    # ... and the export CLI keeps the actor only, which rebuilds the same residual actor.
+    from usv_torchrl.export import main as export_main
+
+    out = tmp_path / "exported.pt"
+    export_main([str(tmp_path), str(out), "--note", "tiny test run"])
+    exported, _ = load_actor(out)
+    assert isinstance(exported, ResidualActor)
+    assert torch.equal(exported(TensorDict({"observation": obs}, [3]))["action"], a)
+    assert torch.load(out, weights_only=False)["trained"]["note"] == "tiny test run"

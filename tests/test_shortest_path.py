@@ -197,7 +197,15 @@ def test_start_inside_an_obstacle_is_no_path():
 # --------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", [p.stem for p in sorted(PRESETS.glob("*.yaml"))])
+# Fixed maps only: conf/scenario/random.yaml describes a generator (tests/test_generalist.py).
+FIXED_PRESETS = [p.stem for p in sorted(PRESETS.glob("*.yaml")) if "generator:" not in p.read_text()]
+
+
+def test_the_generated_scenario_is_the_only_non_fixed_preset():
+    assert sorted({p.stem for p in PRESETS.glob("*.yaml")} - set(FIXED_PRESETS)) == ["random"]
+
+
+@pytest.mark.parametrize("name", FIXED_PRESETS)
 def test_presets_have_collision_free_reference_paths(name):
     s = Scenario.from_yaml(PRESETS / f"{name}.yaml")
     length, path = shortest_path(s)

@@ -12,12 +12,13 @@ Held-out suite (one boat per map, start -> goal, all maps in one batched env; se
     python -m usv_torchrl.evaluate checkpoint=RUN scenario_dir=maps/     # every *.yaml in maps/
     python -m usv_torchrl.evaluate checkpoint=RUN suite.n_maps=200       # generated maps
     python -m usv_torchrl.evaluate checkpoint=apf suite.n_maps=200       # potential-field baseline
+    python -m usv_torchrl.evaluate checkpoint=path_follower suite.n_maps=200   # shortest path + pure pursuit
     python -m usv_torchrl.evaluate checkpoint=shortest_path scenario_dir=maps/   # the lower bound
 
 writes ``suite/per_map.json``, ``suite/aggregate.json`` and ``suite/contact_sheet.png`` and prints
 the aggregate JSON as the last line of stdout. ``checkpoint`` is a training checkpoint (or its
 run directory), an exported actor file (``EXPORTED_ACTOR_FORMAT``), or ``apf`` /
-``shortest_path``; the last two need maps (``scenario_file`` alone makes a one-map suite).
+``path_follower`` / ``shortest_path``; these need maps (``scenario_file`` alone makes a one-map suite).
 """
 
 from __future__ import annotations

@@ -1,0 +1,53 @@
+"""The shipped generalist (``models/generalist.pt``) loads, plans, and says how it was trained."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import torch
+
+from usv_torchrl.agents.residual import ResidualActor
+from usv_torchrl.evaluate import load_actor
+from usv_torchrl.training.checkpoint import ACTOR_FORMAT
+
+ROOT = Path(__file__).resolve().parents[1]
+MODEL = ROOT / "models" / "generalist.pt"
+
+
+def test_the_file_is_small_and_holds_only_the_actor():
+    assert MODEL.stat().st_size < 2_000_000
+    state = torch.load(MODEL, weights_only=False)
+    assert state["format"] == ACTOR_FORMAT
+    assert set(state) == {"format", "config", "observation_dim", "env_options", "scenario", "actor", "trained"}
+    assert state["config"]["algo"]["name"] == "generalist"
+    assert "note" in state["trained"] and state["trained"]["counters"]["frames"] > 0
+
+
+def test_it_rebuilds_as_the_residual_actor_with_bounded_actions():
+    actor, state = load_actor(MODEL)
+    assert isinstance(actor, ResidualActor)
+    from tensordict import TensorDict
+
+    obs = torch.randn(7, state["observation_dim"])
+    a = actor(TensorDict({"observation": obs}, [7]))["action"]
+    assert a.shape == (7, 2) and a.abs().max() <= 1.0
+
+
+def test_it_plans_on_a_user_map_from_the_command_line(tmp_path):
+    user_map = tmp_path / "my_map.yaml"
+    user_map.write_text(
+        "name: my_map\nsize: [16, 12]\nstart: [1, 6]\ngoal: [15, 6]\n"
+        "obstacles:\n- circle: {center: [8, 6], radius: 1.5}\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-m", "usv_torchrl.evaluate", f"checkpoint={MODEL}", f"scenario_file={user_map}",
+         f"out_dir={tmp_path / 'eval'}"],
+        cwd=ROOT, capture_output=True, text=True, timeout=300,
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    assert result["success"] is True  # around the circle and into the goal
+    assert result["path_ratio"] < 1.2
