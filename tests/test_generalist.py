@@ -208,3 +208,13 @@ def test_generalist_trains_on_a_pool_with_curriculum_evaluates_held_out_maps_and
     assert torch.equal(a, b)
     with pytest.raises(ValueError, match="already an exported actor"):
         export_actor(out, tmp_path / "again.pt")
+
+
+def test_random_start_and_goal_pairs_through_the_config():
+    cfg = load_config(overrides=["scenario=random", "scenario.generator.n_maps=6", "scenario.generator.n_obstacles=[1,3]",
+                                 "scenario.generator.start=random", "scenario.generator.goal=random", "eval.suite_maps=2"])
+    pool, _, _ = load_map_pool(cfg)
+    starts = {s.start for s in pool}
+    assert len(starts) == 6 and (1.0, 1.0) not in starts
+    for s in pool:  # the generator keeps them at least half the diagonal apart
+        assert ((s.start[0] - s.goal[0]) ** 2 + (s.start[1] - s.goal[1]) ** 2) ** 0.5 >= 0.5 * (2 * 20.0**2) ** 0.5
