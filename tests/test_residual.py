@@ -93,3 +93,12 @@ def test_critic_first_then_actor_and_the_checkpoint_rebuilds_the_residual_actor(
     assert isinstance(exported, ResidualActor)
     assert torch.equal(exported(TensorDict({"observation": obs}, [3]))["action"], a)
     assert torch.load(out, weights_only=False)["trained"]["note"] == "tiny test run"
+
+
+def test_td3_takes_the_residual_actor_too():
+    cfg = load_config(overrides=["algo.family=td3", "algo.residual.enabled=true", "env.k_nearest=3", *TINY])
+    from usv_torchrl.algorithms import make_algorithm
+    from usv_torchrl.training.factories import load_scenario, make_environment
+
+    algo = make_algorithm(cfg, [make_environment(cfg, load_scenario(cfg))])
+    assert isinstance(algo.actor, ResidualActor)

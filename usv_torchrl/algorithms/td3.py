@@ -22,7 +22,7 @@ from torchrl.objectives import SoftUpdate, TD3Loss, ValueEstimators
 
 from usv_torchrl.agents import get_noise_module
 from usv_torchrl.algorithms.base import Algorithm
-from usv_torchrl.algorithms.ddpg import DDPGAlgorithm
+from usv_torchrl.algorithms.ddpg import DDPGAlgorithm, _residual_actor, _residual_enabled
 from usv_torchrl.training.factories import make_ddpg_agent, make_exploration, make_replay_buffer
 from usv_torchrl.training.loss import _params_of, _trainable
 from usv_torchrl.training.replay import PRIORITY_KEY, anneal_beta
@@ -50,6 +50,8 @@ class TD3Algorithm(Algorithm):
 
         algo = cfg.algo
         self.actor, critic = make_ddpg_agent(cfg, envs[0])
+        if _residual_enabled(algo):
+            self.actor = _residual_actor(algo, envs[0].observation_dim, envs[0].options(), cfg.device)
         self.policy = make_exploration(cfg, self.actor, envs[0])
         self.noise = get_noise_module(self.policy)
         self.buffer = make_replay_buffer(cfg)
