@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import torch
 from torch import nn
 from torchrl.data import Bounded
 from torchrl.objectives import SoftUpdate, TD3Loss, ValueEstimators
@@ -46,8 +47,6 @@ def make_td3_loss(actor, critic, action_spec, gamma: float, policy_noise: float,
 class TD3Algorithm(Algorithm):
     def __init__(self, cfg, envs) -> None:
         super().__init__(cfg, envs)
-        import torch
-
         algo = cfg.algo
         self.actor, critic = make_ddpg_agent(cfg, envs[0])
         if _residual_enabled(algo):
