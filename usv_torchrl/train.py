@@ -101,32 +101,35 @@ class SuiteEvaluation:
                             path_ratio=agg.get("median_path_ratio"))
 
 
-def write_suite_figures(run_dir: Path, evaluation: SuiteEvaluation, episode_rows: list[dict]) -> dict[str, str]:
-    """A generated-map run's figures: the contact sheet of the held-out maps and the return curve."""
+def _returns_figure(fig_dir: Path, episode_rows: list[dict], window: int) -> dict[str, str]:
+    """The return curve of the train-phase episodes (Fig. 12), if there are any."""
     import numpy as np
 
     from usv_torchrl.plotting import plot_return_curve
+
+    train_rows = [r for r in episode_rows if r["phase"] == "train"]
+    if not train_rows:
+        return {}
+    ep = np.array([int(r["episode"]) for r in train_rows])
+    ret = np.array([float(r["return"]) for r in train_rows])
+    return {"returns": str(plot_return_curve(ep, ret, fig_dir / "returns.png", window=window))}
+
+
+def write_suite_figures(run_dir: Path, evaluation: SuiteEvaluation, episode_rows: list[dict]) -> dict[str, str]:
+    """A generated-map run's figures: the contact sheet of the held-out maps and the return curve."""
     from usv_torchrl.plotting.contact_sheet import plot_contact_sheet
 
     fig_dir = run_dir / "figures"
     outcomes = [m["outcome"] for m in evaluation.suite.per_map]
     out = {"contact_sheet": str(plot_contact_sheet(evaluation.maps, evaluation.suite.trajectories, outcomes,
                                                    fig_dir / "contact_sheet.png", title="held-out maps"))}
-    train_rows = [r for r in episode_rows if r["phase"] == "train"]
-    if train_rows:
-        ep = np.array([int(r["episode"]) for r in train_rows])
-        ret = np.array([float(r["return"]) for r in train_rows])
-        out["returns"] = str(plot_return_curve(ep, ret, fig_dir / "returns.png", window=200))
+    out.update(_returns_figure(fig_dir, episode_rows, window=200))  # thousands of short episodes
     return out
 
 
 def write_figures(run_dir: Path, scenario, result, episode_rows: list[dict]) -> dict[str, str]:
     """The paper's figures for this run: Fig. 9 (path), 10 (steering, distance), 11 (X, Y), 12 (returns)."""
-    import numpy as np
-
-    from usv_torchrl.plotting import (
-        plot_path_on_map, plot_return_curve, plot_steering_and_distance, plot_xy_per_step,
-    )
+    from usv_torchrl.plotting import plot_path_on_map, plot_steering_and_distance, plot_xy_per_step
 
     fig_dir = run_dir / "figures"
     out = {}
@@ -136,11 +139,7 @@ def write_figures(run_dir: Path, scenario, result, episode_rows: list[dict]) -> 
     out["path"] = str(plot_path_on_map(scenario, paths, fig_dir / "path.png", title=scenario.name))
     out["steering"] = str(plot_steering_and_distance(result.path.points, fig_dir / "steering_distance.png"))
     out["xy"] = str(plot_xy_per_step(result.path.points, fig_dir / "xy_per_step.png"))
-    train_rows = [r for r in episode_rows if r["phase"] == "train"]
-    if train_rows:
-        ep = np.array([int(r["episode"]) for r in train_rows])
-        ret = np.array([float(r["return"]) for r in train_rows])
-        out["returns"] = str(plot_return_curve(ep, ret, fig_dir / "returns.png", window=50))
+    out.update(_returns_figure(fig_dir, episode_rows, window=50))
     return out
 
 

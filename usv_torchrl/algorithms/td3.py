@@ -14,7 +14,6 @@ critics) under ``"td_error"``.
 
 from __future__ import annotations
 
-from typing import Any
 
 import torch
 from torch import nn
@@ -100,19 +99,8 @@ class TD3Algorithm(Algorithm):
             "q_value": float(out["pred_value"].mean()),
         }
 
-    def state_dict(self, with_buffer: bool = False) -> dict[str, Any]:
-        return {
-            "actor": self.actor.state_dict(),
-            "loss": self.loss.state_dict(),
-            "actor_opt": self.actor_opt.state_dict(),
-            "critic_opt": self.critic_opt.state_dict(),
-            "noise": self.noise.state_dict(),
-            "updates": self.updates,
-            "buffer": self.buffer.state_dict() if with_buffer else None,
-        }
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        DDPGAlgorithm.load_state_dict(self, state)
-        self.updates = int(state.get("updates", 0))
-
+    # Same state as the DDPG family (actor, loss with both critics and targets, optimizers, noise,
+    # update count, optional buffer).
+    state_dict = DDPGAlgorithm.state_dict
+    load_state_dict = DDPGAlgorithm.load_state_dict
     eval_actor_from_state = DDPGAlgorithm.eval_actor_from_state
