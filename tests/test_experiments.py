@@ -54,8 +54,9 @@ def expand(params) -> list[list[str]]:
     return [list(combo) for combo in itertools.product(*axes)]
 
 
-#: Single-run presets (no sweep): tested where their feature is (tests/test_generalist.py).
-SINGLE_RUN = {"generalist"}
+#: Single-run presets (no sweep): tested where their feature is (tests/test_generalist.py,
+#: tests/test_route_guidance.py).
+SINGLE_RUN = {"generalist", "generalist_local"}
 
 
 def test_every_experiment_file_is_tested():

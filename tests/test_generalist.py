@@ -131,9 +131,10 @@ def test_td3_trains_and_delays_the_actor(tmp_path):
     assert load_checkpoint(tmp_path)["algorithm"]["updates"] == result["updates"]
 
 
-def test_generalist_preset_composes():
-    cfg = load_config(overrides=["+experiment=generalist"])
-    assert cfg.algo.name == "generalist" and cfg.scenario.name == "random"
+@pytest.mark.parametrize("preset, name", [("generalist", "generalist_route"), ("generalist_local", "generalist")])
+def test_generalist_preset_composes(preset, name):
+    cfg = load_config(overrides=[f"+experiment={preset}"])
+    assert cfg.algo.name == name and cfg.scenario.name == "random"
     assert cfg.env.k_nearest == 8 and cfg.frames is not None
     assert cfg.scenario.generator.n_obstacles == [20, 40]
     assert cfg.algo.residual.enabled and cfg.algo.warmup_frames == 0
@@ -198,7 +199,9 @@ def test_generalist_trains_on_a_pool_with_curriculum_evaluates_held_out_maps_and
 
     from usv_torchrl.evaluate import load_actor
 
-    actor, _ = load_actor(out)
+    actor, state = load_actor(out)
+    assert state["env_options"]["guidance"] == "route"  # the evaluation env is route-guided too
+    assert actor.prior.repulsive_gain == 0.2 and actor.prior.influence_distance == 1.0  # the preset's prior
     trained, _ = load_actor(run)
     obs = torch.randn(5, exported["observation_dim"])
     from tensordict import TensorDict

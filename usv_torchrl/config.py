@@ -98,6 +98,8 @@ class ResidualConfig:
     # > 0: actor loss -Q / mean|Q| + penalty * mean(tanh(MLP)^2): stay near the controller
     # unless the critic says otherwise (the TD3+BC form, with the controller as the reference).
     penalty: float = 0.0
+    # gains of the potential field (``PotentialFieldPolicy`` keyword arguments); empty: its defaults
+    prior_gains: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass

@@ -64,7 +64,12 @@ def make_residual_actor(
     prior_gains: dict | None = None,
     device: torch.device | str = "cpu",
 ) -> ResidualActor:
-    prior = PotentialFieldPolicy(int(k), float(obs_scale), limits, **(prior_gains or {}))
+    prior_gains = dict(prior_gains or {})
+    unknown = sorted(set(prior_gains) - set(PotentialFieldPolicy.GAIN_NAMES))
+    if unknown:
+        raise ValueError(f"algo.residual.prior_gains: unknown gain(s) {unknown}; "
+                         f"known: {list(PotentialFieldPolicy.GAIN_NAMES)}")
+    prior = PotentialFieldPolicy(int(k), float(obs_scale), limits, **prior_gains)
     if prior.observation_dim != int(observation_dim):
         raise ValueError(f"residual actor: the observation has {observation_dim} features, "
                          f"the potential field expects {prior.observation_dim} (k={k})")

@@ -30,7 +30,8 @@ def _residual_actor(algo, observation_dim: int, env_options: dict, device):
     k = (observation_dim - len(OBSERVATION_FIELDS)) // len(OBSTACLE_FIELDS)
     return make_residual_actor(observation_dim, k, env_cfg.obs_scale, env_cfg.kinematics,
                                hidden=tuple(algo["actor_hidden"]), activation=algo["activation"],
-                               scale=float(algo["residual"]["scale"]), device=device)
+                               scale=float(algo["residual"]["scale"]),
+                               prior_gains=dict(algo["residual"].get("prior_gains") or {}), device=device)
 
 
 def _residual_enabled(algo) -> bool:

@@ -23,6 +23,7 @@ from usv_torchrl.scenario import Scenario
 
 DIRECTIONS = ("forward", "backward", "both")
 MAP_SAMPLING = ("fixed", "per_reset")
+GUIDANCE = ("none", "route")
 
 #: Observation layout (before the obstacle block); each obstacle adds 4 features.
 OBSERVATION_FIELDS = (
@@ -88,6 +89,13 @@ class USVEnvConfig:
     sensor_range: float = math.inf  # obstacles farther than this are reported as absent
     obs_scale: float = 10.0
     padding_clearance: float = 30.0  # clearance reported for an absent obstacle slot
+    # route guidance (beyond the paper): with "route" the goal features of the observation (and
+    # the reward's goal terms) describe the point ``guidance_lookahead`` metres along the map's
+    # planned route (``usv_torchrl.planning.route``, obstacles grown by ``guidance_margin``) and
+    # the route length still to go, instead of the straight line to the goal.
+    guidance: str = "none"
+    guidance_lookahead: float = 1.5
+    guidance_margin: float = 0.4
 
     def __post_init__(self) -> None:
         if self.k_nearest == "all":
@@ -98,6 +106,12 @@ class USVEnvConfig:
             raise ValueError(f"direction must be one of {DIRECTIONS}, got {self.direction!r}")
         if self.map_sampling not in MAP_SAMPLING:
             raise ValueError(f"map_sampling must be one of {MAP_SAMPLING}, got {self.map_sampling!r}")
+        if self.guidance not in GUIDANCE:
+            raise ValueError(f"guidance must be one of {GUIDANCE}, got {self.guidance!r}")
+        if not self.guidance_lookahead > 0:
+            raise ValueError(f"guidance_lookahead must be > 0, got {self.guidance_lookahead!r}")
+        if not self.guidance_margin >= 0:
+            raise ValueError(f"guidance_margin must be >= 0, got {self.guidance_margin!r}")
         if not isinstance(self.max_steps, int) or self.max_steps < 1:
             raise ValueError(f"max_steps must be a positive int, got {self.max_steps!r}")
         for name in ("obs_scale", "padding_clearance", "sensor_range"):
@@ -154,6 +168,12 @@ class USVEnv(EnvBase):
     the offset to the nearest point of its surface (inflated by ``safety_radius``), its clearance,
     and a ``valid`` flag. Slots with no obstacle (fewer than K, or beyond ``sensor_range``) hold
     the sentinel ``(0, 0, padding_clearance / obs_scale, 0)``. See ``OBSERVATION_FIELDS``.
+
+    With ``guidance="route"`` the five goal features describe the point ``guidance_lookahead``
+    metres along the map's planned route (shortest path with obstacles grown by
+    ``guidance_margin``, planned once per map at construction) and the route length still to go,
+    and the reward's distance and heading terms follow them: the boat is guided along a global
+    plan and the policy does the local control. The layout is unchanged.
 
     Episodes end when the step's segment enters the goal disk (``goal_radius``; terminated,
     ``success``; the step is cut at the entry point, where the boat stops), when the segment
@@ -215,6 +235,11 @@ class USVEnv(EnvBase):
         else:
             direction = torch.arange(n, device=dev) % 2
         self._direction = direction
+        self._routes = None
+        if cfg.guidance == "route":
+            from usv_torchrl.planning.route import Routes  # (planning imports this module)
+
+            self._routes = Routes.plan(scenarios, cfg.guidance_margin).to(dev)
 
         m = pool.n_obstacles
         self.k = m if cfg.k_nearest is None else int(cfg.k_nearest)
@@ -312,13 +337,20 @@ class USVEnv(EnvBase):
         scale = 1.0 / cfg.obs_scale
         heading, p, goal = self._heading, self._position, self._goal
         speed, omega = self._speed, self._angular_velocity
+        map_index, direction = self._map_index, self._direction
         size = self._pool_size[self._map_index] if self._per_boat_maps else self._pool_size[:1]
         if rows is not None:
             heading, p, goal, speed, omega = heading[rows], p[rows], goal[rows], speed[rows], omega[rows]
+            map_index, direction = map_index[rows], direction[rows]
             size = size[rows] if self._per_boat_maps else size
         cos, sin = heading.cos(), heading.sin()
-        to_goal = goal - p
-        dist = to_goal.norm(dim=-1, keepdim=True)
+        if self._routes is None:
+            to_goal = goal - p
+            dist = aim = to_goal.norm(dim=-1, keepdim=True)
+        else:
+            target, remaining = self._routes.query(p, map_index, direction, cfg.guidance_lookahead)
+            to_goal = target - p
+            dist, aim = remaining.unsqueeze(-1), to_goal.norm(dim=-1, keepdim=True)
         goal_body = _body_frame(to_goal, cos, sin)
         # Offsets to the four edges: (-x, 0), (W - x, 0), (0, -y), (0, H - y), rotated into the boat frame.
         ex = torch.cat((-p[:, :1], size[:, :1] - p[:, :1]), -1).unsqueeze(-1)  # [N, 2, 1]
@@ -332,7 +364,7 @@ class USVEnv(EnvBase):
                 omega.unsqueeze(-1) / self.limits.max_angular_velocity,
                 goal_body * scale,
                 dist * scale,
-                goal_body / dist.clamp_min(1e-6),
+                goal_body / aim.clamp_min(1e-6),
             ),
             dim=-1,
         )
@@ -402,7 +434,8 @@ class USVEnv(EnvBase):
         self._speed = torch.where(rows, 0.0, self._speed)
         self._angular_velocity = torch.where(rows, 0.0, self._angular_velocity)
         self._steps = torch.where(rows, 0, self._steps)
-        self._goal_distance = (self._goal - self._position).norm(dim=-1)
+        if self._routes is None:
+            self._goal_distance = (self._goal - self._position).norm(dim=-1)
         if partial and self._obstacles.n_maps == 1 and n > 1:
             # Only the reset boats need new distances: EnvBase keeps the other rows of the
             # output from the previous step, so those rows of ``obs`` are never read.
@@ -416,6 +449,8 @@ class USVEnv(EnvBase):
             sd = self._obstacles.signed_distance(self._position)
             self._clearance = sd
             obs, min_clearance = self._observe(sd)
+        if self._routes is not None:  # the route length to go (obs[:, 4]; other rows: unchanged)
+            self._goal_distance = torch.where(rows, obs[:, 4] * self.config.obs_scale, self._goal_distance)
         false = torch.zeros(n, dtype=torch.bool, device=self.device)
         zero = torch.zeros(n, device=self.device)
         out = self._output(obs, min_clearance, false, false, zero, zero)
@@ -467,7 +502,8 @@ class USVEnv(EnvBase):
         self._steps = self._steps + 1
         terminated = hit | reached
         truncated = (self._steps >= self.config.max_steps) & ~terminated
-        goal_distance = (goal - p1).norm(dim=-1)
+        # The distance the reward shapes: to the goal, or with guidance the route length to go.
+        goal_distance = (goal - p1).norm(dim=-1) if self._routes is None else obs[:, 4] * self.config.obs_scale
         cos_bearing = obs[:, 5]
         terms = reward_terms(
             self.reward_cfg,

@@ -15,7 +15,6 @@ slowing down for large heading errors so that the turning radius ``v / omega`` s
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from typing import Sequence
 
@@ -25,37 +24,9 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from usv_torchrl.envs.kinematics import KinematicLimits, wrap_angle
-from usv_torchrl.planning.shortest_path import NoPathError, shortest_path
-from usv_torchrl.scenario import Scenario
+from usv_torchrl.planning.route import Routes, planned_paths
 
 __all__ = ["PathFollowerPolicy", "planned_paths"]
-
-
-def planned_paths(scenarios: Sequence[Scenario], margin: float = 0.4, min_margin: float = 0.05) -> list[np.ndarray]:
-    """The shortest path of every map, start to goal, with obstacles grown by ``margin`` if possible."""
-    out = []
-    for sc in scenarios:
-        m, path = margin, None
-        while path is None:
-            try:
-                grown = dataclasses.replace(sc, safety_radius=sc.safety_radius + m) if m > 0 else sc
-                _, path = shortest_path(grown)
-            except NoPathError:
-                if m <= 0:
-                    raise
-                m = m / 2 if m / 2 >= min_margin else 0.0
-        out.append(np.asarray(path, dtype=np.float64))
-    return out
-
-
-def _pad(paths: Sequence[np.ndarray]) -> torch.Tensor:
-    """``[M, P, 2]`` waypoints, shorter paths padded by repeating their last point."""
-    p = max(len(x) for x in paths)
-    out = np.empty((len(paths), p, 2))
-    for i, x in enumerate(paths):
-        out[i, : len(x)] = x
-        out[i, len(x):] = x[-1]
-    return torch.as_tensor(out, dtype=torch.float32)
 
 
 class PathFollowerPolicy(TensorDictModuleBase):
@@ -79,13 +50,7 @@ class PathFollowerPolicy(TensorDictModuleBase):
         self.out_keys = [out_key]
         if lookahead <= 0:
             raise ValueError(f"lookahead must be > 0, got {lookahead!r}")
-        forward = _pad(paths)
-        backward = _pad([np.asarray(x)[::-1] for x in paths])
-        self.register_buffer("_paths", torch.stack((forward, backward)))  # [2, M, P, 2]
-        seg = self._paths[:, :, 1:] - self._paths[:, :, :-1]
-        self.register_buffer("_seg", seg)
-        length = seg.norm(dim=-1)
-        self.register_buffer("_cum", torch.cat((torch.zeros_like(length[..., :1]), length.cumsum(-1)), -1))
+        self.routes = Routes(paths)
         self.map_index, self.direction, self.limits = map_index, direction, limits
         self.lookahead = float(lookahead)
         self.turn_slowdown = math.radians(turn_slowdown_deg)
@@ -99,22 +64,7 @@ class PathFollowerPolicy(TensorDictModuleBase):
 
     def target_points(self, position: torch.Tensor) -> torch.Tensor:
         """``[N, 2]``: the point ``lookahead`` metres along each boat's plan past its nearest point."""
-        d = self.direction().reshape(-1)
-        m = self.map_index().reshape(-1)
-        a = self._paths[d, m, :-1]  # [N, S, 2] segment starts
-        seg, cum = self._seg[d, m], self._cum[d, m]  # [N, S, 2], [N, S + 1]
-        rel = position.unsqueeze(1) - a
-        t = ((rel * seg).sum(-1) / (seg * seg).sum(-1).clamp_min(1e-12)).clamp(0.0, 1.0)
-        gap = (rel - t.unsqueeze(-1) * seg).norm(dim=-1)
-        j = gap.argmin(-1, keepdim=True)  # nearest segment
-        s = cum.gather(1, j) + t.gather(1, j) * (cum.gather(1, j + 1) - cum.gather(1, j))
-        s = torch.minimum(s + self.lookahead, cum[:, -1:])
-        k = (torch.searchsorted(cum.contiguous(), s.contiguous(), right=True) - 1).clamp(0, seg.shape[1] - 1)
-        seg_len = (cum.gather(1, k + 1) - cum.gather(1, k)).clamp_min(1e-12)
-        frac = ((s - cum.gather(1, k)) / seg_len).clamp(0.0, 1.0)
-        start = a.gather(1, k.unsqueeze(-1).expand(-1, 1, 2)).squeeze(1)
-        direction = seg.gather(1, k.unsqueeze(-1).expand(-1, 1, 2)).squeeze(1)
-        return start + frac * direction
+        return self.routes.target_points(position, self.map_index(), self.direction(), self.lookahead)
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         lim = self.limits
