@@ -12,7 +12,8 @@ from tensordict import TensorDict
 from usv_torchrl.agents.residual import make_residual_actor
 from usv_torchrl.envs import USVEnv
 from usv_torchrl.envs.kinematics import KinematicLimits
-from usv_torchrl.planning.potential_field import PotentialFieldPolicy
+from usv_torchrl.evaluate import evaluate_suite
+from usv_torchrl.planning.potential_field import ROUTE_GUIDED_GAINS, PotentialFieldPolicy
 from usv_torchrl.planning.route import Routes, planned_path
 from usv_torchrl.scenario import Rect, Scenario
 from usv_torchrl.scenario.generator import random_scenarios
@@ -125,6 +126,13 @@ def test_bad_guidance_options_and_prior_gains_are_named():
 def test_generalist_preset_is_route_guided_and_local_preset_is_not():
     cfg = load_config(overrides=["+experiment=generalist"])
     assert cfg.env.guidance == "route" and cfg.algo.residual.enabled
-    assert dict(cfg.algo.residual.prior_gains) == {"repulsive_gain": 0.2, "influence_distance": 1.0}
+    assert dict(cfg.algo.residual.prior_gains) == ROUTE_GUIDED_GAINS  # the apf_route baseline's gains
     local = load_config(overrides=["+experiment=generalist_local"])
     assert local.env.guidance == "none" and dict(local.algo.residual.prior_gains) == {}
+
+
+def test_apf_route_builtin_plans_round_the_wall_on_the_suite():
+    agg = evaluate_suite("apf_route", [WALL, OPEN]).aggregate
+    assert agg["policy"] == "apf_route" and agg["maps"] == 2
+    assert agg["success_rate"] == 1.0 and agg["collision_rate"] == 0.0
+    assert 1.0 <= agg["median_path_ratio"] < 1.2

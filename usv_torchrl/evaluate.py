@@ -12,12 +12,13 @@ Held-out suite (one boat per map, start -> goal, all maps in one batched env; se
     python -m usv_torchrl.evaluate checkpoint=RUN scenario_dir=maps/     # every *.yaml in maps/
     python -m usv_torchrl.evaluate checkpoint=RUN suite.n_maps=200       # generated maps
     python -m usv_torchrl.evaluate checkpoint=apf suite.n_maps=200       # potential-field baseline
+    python -m usv_torchrl.evaluate checkpoint=apf_route suite.n_maps=200 # the same, steering along the planned route
     python -m usv_torchrl.evaluate checkpoint=path_follower suite.n_maps=200   # shortest path + pure pursuit
     python -m usv_torchrl.evaluate checkpoint=shortest_path scenario_dir=maps/   # the lower bound
 
 writes ``suite/per_map.json``, ``suite/aggregate.json`` and ``suite/contact_sheet.png`` and prints
 the aggregate JSON as the last line of stdout. ``checkpoint`` is a training checkpoint (or its
-run directory), an exported actor file (``EXPORTED_ACTOR_FORMAT``), or ``apf`` /
+run directory), an exported actor file (``EXPORTED_ACTOR_FORMAT``), or ``apf`` / ``apf_route`` /
 ``path_follower`` / ``shortest_path``; these need maps (``scenario_file`` alone makes a one-map suite).
 """
 
@@ -49,7 +50,7 @@ EXPORTED_ACTOR_FORMAT = "usv_torchrl.actor/1"
 _EXPORTED_KEYS = ("config", "observation_dim", "env_options", "actor")
 
 #: ``checkpoint=`` names that are built-in planners, not files.
-BUILTIN_POLICIES = ("apf", "path_follower", "shortest_path")
+BUILTIN_POLICIES = ("apf", "apf_route", "path_follower", "shortest_path")
 #: obstacles the potential-field baseline observes unless ``k_nearest=`` says otherwise
 APF_K_NEAREST = 8
 
@@ -190,6 +191,14 @@ def _suite_policy(checkpoint: str, scenarios: Sequence[Scenario], max_steps, dev
 
         env = make_suite_env(scenarios, default_env_options(k_nearest), max_steps, device)
         return PotentialFieldPolicy.from_env(env), env, "apf"
+    if checkpoint == "apf_route":
+        # The potential field on the route-guided observation (the goal features point along the
+        # planned route), with the gains tuned for it: the prior of the route-guided generalist.
+        from usv_torchrl.planning.potential_field import ROUTE_GUIDED_GAINS, PotentialFieldPolicy
+
+        options = dict(default_env_options(k_nearest), guidance="route")
+        env = make_suite_env(scenarios, options, max_steps, device)
+        return PotentialFieldPolicy.from_env(env, **ROUTE_GUIDED_GAINS), env, "apf_route"
     if checkpoint == "path_follower":
         # The classical stack: the shortest path on the grown map, tracked by pure pursuit (it knows the map).
         from usv_torchrl.planning.path_follower import PathFollowerPolicy
@@ -197,8 +206,8 @@ def _suite_policy(checkpoint: str, scenarios: Sequence[Scenario], max_steps, dev
         env = make_suite_env(scenarios, default_env_options(k_nearest), max_steps, device)
         return PathFollowerPolicy.from_env(env), env, "path_follower"
     if k_nearest is not None:
-        raise ValueError("k_nearest= only applies to checkpoint=apf: a trained actor's observation "
-                         "layout is fixed by its checkpoint")
+        raise ValueError("k_nearest= only applies to checkpoint=apf / apf_route: a trained actor's "
+                         "observation layout is fixed by its checkpoint")
     actor, state = load_actor(checkpoint, device)
     env = make_suite_env(scenarios, dict(state["env_options"]), max_steps, device)
     dim = int(state["observation_dim"])
@@ -281,9 +290,9 @@ register_configs()
 def _hydra_main(cfg: DictConfig) -> None:
     out_dir = cfg.out_dir or HydraConfig.get().runtime.output_dir
     try:
-        if cfg.k_nearest is not None and cfg.checkpoint != "apf":
-            raise ValueError("k_nearest= only applies to checkpoint=apf: a trained actor's observation "
-                             "layout is fixed by its checkpoint")
+        if cfg.k_nearest is not None and cfg.checkpoint not in ("apf", "apf_route"):
+            raise ValueError("k_nearest= only applies to checkpoint=apf / apf_route: a trained actor's "
+                             "observation layout is fixed by its checkpoint")
         scenarios = suite_scenarios(cfg.scenario_file, cfg.scenario_dir, cfg.suite)
         if scenarios is None and cfg.checkpoint in BUILTIN_POLICIES:
             if not cfg.scenario_file:

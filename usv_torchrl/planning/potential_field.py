@@ -41,7 +41,14 @@ from tensordict.nn import TensorDictModuleBase
 from usv_torchrl.envs.kinematics import KinematicLimits
 from usv_torchrl.envs.usv_env import OBSERVATION_FIELDS, OBSTACLE_FIELDS, USVEnv
 
-__all__ = ["PotentialFieldPolicy"]
+__all__ = ["PotentialFieldPolicy", "ROUTE_GUIDED_GAINS"]
+
+#: Gains for the route-guided observation (``USVEnv(guidance="route")``: the goal features point
+#: 1.5 m along the planned route, which already keeps clear of the obstacles, so the repulsion is
+#: weaker and shorter-ranged). Picked from a 3 x 3 x 2 grid over repulsive gain, influence
+#: distance and tangential gain on 400 generated maps of seed 7, not the evaluation seed
+#: (docs/baselines.md); the prior of ``+experiment=generalist``.
+ROUTE_GUIDED_GAINS = {"repulsive_gain": 0.2, "influence_distance": 1.0}
 
 _N_OWN = len(OBSERVATION_FIELDS)
 _N_OBS = len(OBSTACLE_FIELDS)
