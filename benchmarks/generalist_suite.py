@@ -4,8 +4,9 @@
     .venv/bin/python benchmarks/generalist_suite.py --checkpoint A.pt --checkpoint B.pt --maps 200 --seed 2026
 
 Rows: every ``--checkpoint`` (a run directory, a checkpoint or an exported actor), then the
-built-in planners ``apf`` (artificial potential field, reactive, sees what the actor sees),
-``path_follower`` (shortest path on the grown map + pure pursuit: knows the whole map) and
+built-in planners ``apf`` (artificial potential field, reactive, sees what the local actor sees),
+``apf_route`` (the same field steering along the planned route: sees what the route-guided actor
+sees, and is its prior), ``path_follower`` (shortest path on the grown map + pure pursuit: knows the whole map) and
 ``shortest_path`` (the reference itself: the lower bound, no boat). Suite: ``--maps`` generated
 20 x 20 maps with 20-40 mixed obstacles from ``--seed`` (training pools use other seeds, see
 ``usv_torchrl/training/map_pool.py``); then each preset of ``conf/scenario/`` as a one-map suite
@@ -29,7 +30,7 @@ from usv_torchrl.evaluation.suite import generated_suite  # noqa: E402
 from usv_torchrl.scenario import Scenario  # noqa: E402
 
 PRESETS = ("paper_20x20", "paper_20x20_dense", "paper_triangles", "map_15x15_50", "map_25x25_80")
-BUILTINS = ("apf", "path_follower", "shortest_path")
+BUILTINS = ("apf", "apf_route", "path_follower", "shortest_path")
 CONF = Path(__file__).resolve().parents[1] / "conf" / "scenario"
 
 

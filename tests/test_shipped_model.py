@@ -1,4 +1,8 @@
-"""The shipped generalist (``models/generalist.pt``) loads, plans, and says how it was trained."""
+"""The shipped generalists load, plan, and say how they were trained.
+
+``models/generalist.pt`` is the route-guided policy (``+experiment=generalist``),
+``models/generalist_local.pt`` the first, local-only one (``+experiment=generalist_local``).
+"""
 
 from __future__ import annotations
 
@@ -7,6 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import torch
 
 from usv_torchrl.agents.residual import ResidualActor
@@ -15,19 +20,26 @@ from usv_torchrl.training.checkpoint import ACTOR_FORMAT
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "models" / "generalist.pt"
+#: file -> (algo name, env guidance) it was trained with
+SHIPPED = {"generalist.pt": ("generalist_route", "route"), "generalist_local.pt": ("generalist", "none")}
 
 
-def test_the_file_is_small_and_holds_only_the_actor():
-    assert MODEL.stat().st_size < 2_000_000
-    state = torch.load(MODEL, weights_only=False)
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_the_file_is_small_and_holds_only_the_actor(name):
+    path = ROOT / "models" / name
+    assert path.stat().st_size < 2_000_000
+    state = torch.load(path, weights_only=False)
     assert state["format"] == ACTOR_FORMAT
     assert set(state) == {"format", "config", "observation_dim", "env_options", "scenario", "actor", "trained"}
-    assert state["config"]["algo"]["name"] == "generalist"
+    algo, guidance = SHIPPED[name]
+    assert state["config"]["algo"]["name"] == algo
+    assert state["env_options"].get("guidance", "none") == guidance
     assert "note" in state["trained"] and state["trained"]["counters"]["frames"] > 0
 
 
-def test_it_rebuilds_as_the_residual_actor_with_bounded_actions():
-    actor, state = load_actor(MODEL)
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_it_rebuilds_as_the_residual_actor_with_bounded_actions(name):
+    actor, state = load_actor(ROOT / "models" / name)
     assert isinstance(actor, ResidualActor)
     from tensordict import TensorDict
 
