@@ -6,7 +6,8 @@
 # (usv_torchrl/agents/residual.py). A wider view (8 nearest obstacles), more boats per batch for
 # map diversity, and a collision penalty and goal reward of 25 (the paper's 5 and 10 are small
 # beside the 5 per metre of progress its heading term pays). Use with scenario=random
-# (+experiment=generalist): a new generated map per boat at every reset. README "Beyond the paper".
+# (+experiment=generalist, route-guided; +experiment=generalist_local, without the route): a new
+# generated map per boat at every reset. README "Beyond the paper".
 algo:
   name: generalist
   label: Generalist (random maps)

@@ -4,13 +4,13 @@ What a classical USV stack does (plan with the whole map, then track the plan un
 kinematics), used two ways: as a baseline on the evaluation suite, and as the demonstrator whose
 transitions seed the generalist's replay buffer and behaviour-cloning warm start.
 
-Plans come from ``usv_torchrl.planning.shortest_path`` on the map with every obstacle grown by a
-margin (so that cutting corners while tracking does not touch the real obstacle); where the
-grown map closes a passage the margin is halved until a plan exists. Tracking is batched torch
-over boats: each boat finds the point of its plan nearest to it, aims at the point
-``lookahead`` metres further along the plan, and steers with the same dead-beat PD law on the
-heading error as the potential-field baseline (the action sets the angular *acceleration*), while
-slowing down for large heading errors so that the turning radius ``v / omega`` shrinks.
+Plans are the routes of ``usv_torchrl.planning.route`` (the shortest path on the map with every
+obstacle grown by a margin, so that cutting corners while tracking does not touch the real
+obstacle). Tracking is batched torch over boats: each boat finds the point of its plan nearest
+to it, aims at the point ``lookahead`` metres further along the plan, and steers with the same
+dead-beat PD law on the heading error as the potential-field baseline (the action sets the
+angular *acceleration*), while slowing down for large heading errors so that the turning radius
+``v / omega`` shrinks.
 """
 
 from __future__ import annotations
