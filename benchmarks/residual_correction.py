@@ -21,7 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from usv_torchrl.agents.residual import ResidualActor  # noqa: E402
 from usv_torchrl.evaluate import load_actor  # noqa: E402
-from usv_torchrl.evaluation.suite import generated_suite, make_suite_env  # noqa: E402
+from usv_torchrl.evaluation.suite import first_done_step, generated_suite, make_suite_env  # noqa: E402
 
 
 def main() -> None:
@@ -42,9 +42,7 @@ def main() -> None:
         env = make_suite_env(maps, dict(state["env_options"]), None, "cpu")
         td = env.rollout(env.config.max_steps, actor, break_when_any_done=False)
         # the states of each boat's first episode (later ones restart after an auto-reset)
-        done = td["next", "done"][..., 0]
-        first = done.float().argmax(1)
-        keep = torch.arange(done.shape[1]).unsqueeze(0) <= first.unsqueeze(1)
+        keep = torch.arange(td.batch_size[1]).unsqueeze(0) <= first_done_step(td).unsqueeze(1)
         obs = td["observation"][keep]
         correction = actor.scale * actor.correction(obs)
         prior = actor.prior.actions(obs)

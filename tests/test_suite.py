@@ -326,3 +326,13 @@ def test_cli_missing_dir_is_a_clear_error(tmp_path):
     assert proc.returncode != 0
     assert "nowhere" in proc.stderr and "does not exist" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_first_done_step_is_the_end_of_each_boats_first_episode():
+    from tensordict import TensorDict
+
+    from usv_torchrl.evaluation.suite import first_done_step
+
+    done = torch.tensor([[0, 1, 0, 1], [0, 0, 0, 0], [1, 0, 0, 0]], dtype=torch.bool).unsqueeze(-1)
+    td = TensorDict({"next": TensorDict({"done": done}, [3, 4])}, [3, 4])
+    assert first_done_step(td).tolist() == [1, 3, 0]  # never done: the last step

@@ -51,6 +51,10 @@ _EXPORTED_KEYS = ("config", "observation_dim", "env_options", "actor")
 
 #: ``checkpoint=`` names that are built-in planners, not files.
 BUILTIN_POLICIES = ("apf", "apf_route", "path_follower", "shortest_path")
+#: the built-ins that read the observation, so ``k_nearest=`` sets how many obstacles they see
+POTENTIAL_FIELD_BUILTINS = ("apf", "apf_route")
+_K_NEAREST_ERROR = ("k_nearest= only applies to checkpoint=apf / apf_route: a trained actor's "
+                    "observation layout is fixed by its checkpoint")
 #: obstacles the potential-field baseline observes unless ``k_nearest=`` says otherwise
 APF_K_NEAREST = 8
 
@@ -186,19 +190,17 @@ def _suite_policy(checkpoint: str, scenarios: Sequence[Scenario], max_steps, dev
     """``(policy, env, policy_name)`` for a learned actor or ``apf``, the env built for the suite."""
     from usv_torchrl.evaluation.suite import make_suite_env
 
-    if checkpoint == "apf":
-        from usv_torchrl.planning.potential_field import PotentialFieldPolicy
-
-        env = make_suite_env(scenarios, default_env_options(k_nearest), max_steps, device)
-        return PotentialFieldPolicy.from_env(env), env, "apf"
-    if checkpoint == "apf_route":
-        # The potential field on the route-guided observation (the goal features point along the
-        # planned route), with the gains tuned for it: the prior of the route-guided generalist.
+    if checkpoint in POTENTIAL_FIELD_BUILTINS:
+        # apf: the field on the plain observation (sees what a local actor sees); apf_route: on the
+        # route-guided one (the goal features point along the planned route), with the gains
+        # tuned for it: the prior of the route-guided generalist.
         from usv_torchrl.planning.potential_field import ROUTE_GUIDED_GAINS, PotentialFieldPolicy
 
-        options = dict(default_env_options(k_nearest), guidance="route")
+        options, gains = default_env_options(k_nearest), {}
+        if checkpoint == "apf_route":
+            options, gains = dict(options, guidance="route"), ROUTE_GUIDED_GAINS
         env = make_suite_env(scenarios, options, max_steps, device)
-        return PotentialFieldPolicy.from_env(env, **ROUTE_GUIDED_GAINS), env, "apf_route"
+        return PotentialFieldPolicy.from_env(env, **gains), env, checkpoint
     if checkpoint == "path_follower":
         # The classical stack: the shortest path on the grown map, tracked by pure pursuit (it knows the map).
         from usv_torchrl.planning.path_follower import PathFollowerPolicy
@@ -206,8 +208,7 @@ def _suite_policy(checkpoint: str, scenarios: Sequence[Scenario], max_steps, dev
         env = make_suite_env(scenarios, default_env_options(k_nearest), max_steps, device)
         return PathFollowerPolicy.from_env(env), env, "path_follower"
     if k_nearest is not None:
-        raise ValueError("k_nearest= only applies to checkpoint=apf / apf_route: a trained actor's "
-                         "observation layout is fixed by its checkpoint")
+        raise ValueError(_K_NEAREST_ERROR)
     actor, state = load_actor(checkpoint, device)
     env = make_suite_env(scenarios, dict(state["env_options"]), max_steps, device)
     dim = int(state["observation_dim"])
@@ -290,9 +291,8 @@ register_configs()
 def _hydra_main(cfg: DictConfig) -> None:
     out_dir = cfg.out_dir or HydraConfig.get().runtime.output_dir
     try:
-        if cfg.k_nearest is not None and cfg.checkpoint not in ("apf", "apf_route"):
-            raise ValueError("k_nearest= only applies to checkpoint=apf / apf_route: a trained actor's "
-                             "observation layout is fixed by its checkpoint")
+        if cfg.k_nearest is not None and cfg.checkpoint not in POTENTIAL_FIELD_BUILTINS:
+            raise ValueError(_K_NEAREST_ERROR)
         scenarios = suite_scenarios(cfg.scenario_file, cfg.scenario_dir, cfg.suite)
         if scenarios is None and cfg.checkpoint in BUILTIN_POLICIES:
             if not cfg.scenario_file:

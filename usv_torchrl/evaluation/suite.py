@@ -39,6 +39,7 @@ __all__ = [
     "reference_suite",
     "aggregate_metrics",
     "generated_suite",
+    "first_done_step",
     "load_scenario_dir",
 ]
 
@@ -141,13 +142,20 @@ def make_suite_env(
     return USVEnv(scenarios, batch_size=[len(scenarios)], device=device, **options)
 
 
+def first_done_step(td) -> torch.Tensor:
+    """``[N]``: the step at which each boat's first episode of rollout ``td`` (``[N, T]``) ended
+    (the last step if it never did); later steps belong to episodes after an auto-reset."""
+    done = td.get(("next", "done"))[..., 0].cpu()  # [N, T]
+    n, t = done.shape
+    return torch.where(done.any(1), done.int().argmax(1), torch.full((n,), t - 1))
+
+
 def _first_episode(td) -> dict[str, np.ndarray]:
     """Per boat: index of its first done step, outcome flags, and heading-change jitter (vectorised)."""
     nxt = td.get("next")
-    done = nxt.get("done")[..., 0].cpu()  # [N, T]
-    n, t = done.shape
+    first = first_done_step(td)
+    n, t = first.shape[0], nxt.batch_size[1]
     rows = torch.arange(n)
-    first = torch.where(done.any(1), done.int().argmax(1), torch.full((n,), t - 1))
     success = nxt.get("success")[..., 0].cpu()[rows, first]
     collision = nxt.get("collision")[..., 0].cpu()[rows, first] & ~success
     dpsi = nxt.get("heading_change")[..., 0].cpu().double().abs()  # [N, T] rad
