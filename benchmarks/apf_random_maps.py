@@ -21,8 +21,8 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from usv_torchrl.controllers.potential_field import PotentialFieldPolicy  # noqa: E402
 from usv_torchrl.envs import USVEnv  # noqa: E402
-from usv_torchrl.planning.potential_field import PotentialFieldPolicy  # noqa: E402
 from usv_torchrl.scenario.generator import random_scenarios  # noqa: E402
 
 MAX_STEPS = 150

@@ -22,9 +22,9 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from usv_torchrl.controllers.potential_field import ROUTE_GUIDED_GAINS, PotentialFieldPolicy  # noqa: E402
 from usv_torchrl.evaluate import default_env_options  # noqa: E402
 from usv_torchrl.evaluation.suite import generated_suite, make_suite_env, suite_evaluation  # noqa: E402
-from usv_torchrl.planning.potential_field import ROUTE_GUIDED_GAINS, PotentialFieldPolicy  # noqa: E402
 
 
 def main() -> None:
@@ -48,7 +48,8 @@ def main() -> None:
         policy = PotentialFieldPolicy.from_env(env, **gains)
         agg = suite_evaluation(policy, maps, options, policy_name="apf_route", env=env).aggregate
         rows.append((agg["success_rate"], -agg["collision_rate"], gains, agg))
-    print("| repulsive_gain | influence_distance | tangential_gain | success | collision | median path / shortest | chosen |")
+    print("| repulsive_gain | influence_distance | tangential_gain | success | collision "
+          "| median path / shortest | chosen |")
     print("|---|---|---|---|---|---|---|")
     chosen = dict(PotentialFieldPolicy(8).gains(), **ROUTE_GUIDED_GAINS)
     for _, _, g, agg in sorted(rows, key=lambda r: (r[0], r[1]), reverse=True):

@@ -243,7 +243,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=None, help="measurements per figure (default 3)")
     ap.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024, 8192])
     ap.add_argument("--scenarios", nargs="+", default=["paper_20x20", "map_25x25_80"])
-    ap.add_argument("--profile", action="store_true", help="also profile rollout at the largest N on the first scenario")
+    ap.add_argument("--profile", action="store_true",
+                    help="also profile rollout at the largest N on the first scenario")
     args = ap.parse_args(argv)
     seconds = args.seconds if args.seconds is not None else (0.3 if args.quick else 1.5)
     repeats = args.repeats if args.repeats is not None else (1 if args.quick else 3)

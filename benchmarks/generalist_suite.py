@@ -57,13 +57,15 @@ def main() -> None:
     maps = generated_suite(args.maps, args.seed, size=(20.0, 20.0), n_obstacles=(20, 40))
     print(f"{args.maps} held-out maps (seed {args.seed}, 20x20, 20-40 circles/rects/triangles) "
           f"generated in {time.perf_counter() - t:.1f} s\n")
-    print("| policy | maps | success | collision | timeout | median path / shortest | p90 | mean turn (deg/step) | eval s |")
+    print("| policy | maps | success | collision | timeout | median path / shortest | p90 "
+          "| mean turn (deg/step) | eval s |")
     print("|---|---|---|---|---|---|---|---|---|")
     for name in policies:
         t = time.perf_counter()
         out = Path(args.out) / Path(name).stem if args.out else None
         agg = evaluate_suite(name, maps, out_dir=out, max_steps=args.max_steps, source=f"seed {args.seed}").aggregate
-        print(f"| {agg['policy']} | {agg['maps']} | {_fmt(agg['success_rate'], True)} | {_fmt(agg['collision_rate'], True)} "
+        print(f"| {agg['policy']} | {agg['maps']} | {_fmt(agg['success_rate'], True)} "
+              f"| {_fmt(agg['collision_rate'], True)} "
               f"| {_fmt(agg['timeout_rate'], True)} | {_fmt(agg['median_path_ratio'])} | {_fmt(agg['p90_path_ratio'])} "
               f"| {_fmt(agg['mean_abs_heading_change_deg'])} | {time.perf_counter() - t:.1f} |")
 

@@ -9,6 +9,10 @@ defaults:
 seed: 0
 episodes: 1000
 threads: 1
+env:
+  # The reward's potential shaping discounts as the learner does (Ng et al. 1999: shaping with
+  # the learner's gamma keeps the optimal policy); set env.shaping_gamma to decouple them.
+  shaping_gamma: ${algo.gamma}
 
 hydra:
   run:

@@ -1,4 +1,4 @@
-"""Actor/critic factories and exploration noise (usv_torchrl.agents)."""
+"""Actor/critic builders and exploration noise (usv_torchrl.agents)."""
 
 from __future__ import annotations
 
@@ -16,9 +16,9 @@ from usv_torchrl.agents import (
     ConstantGaussianNoise,
     InverseStepGaussianNoise,
     OUNoise,
+    build_ddpg_agent,
+    build_exploration_policy,
     get_noise_module,
-    make_ddpg_agent,
-    make_exploration_policy,
 )
 
 OBS_DIM = 6
@@ -31,7 +31,7 @@ def _obs(batch: int, scale: float = 1.0) -> TensorDict:
 
 def _zero_actor():
     """An actor whose deterministic action is exactly 0 (tanh(0) mapped onto [-1, 1])."""
-    actor, _ = make_ddpg_agent(OBS_DIM, SPEC, actor_hidden=(8,), critic_hidden=(8,))
+    actor, _ = build_ddpg_agent(OBS_DIM, SPEC, actor_hidden=(8,), critic_hidden=(8,))
     last = [m for m in actor.modules() if isinstance(m, nn.Linear)][-1]
     with torch.no_grad():
         last.weight.zero_()
@@ -44,7 +44,7 @@ def _zero_actor():
 
 def test_actor_and_critic_shapes_and_bounds():
     torch.manual_seed(0)
-    actor, critic = make_ddpg_agent(OBS_DIM, SPEC, actor_hidden=(32, 32), critic_hidden=(32, 32))
+    actor, critic = build_ddpg_agent(OBS_DIM, SPEC, actor_hidden=(32, 32), critic_hidden=(32, 32))
     td = actor(_obs(64, scale=100.0))  # huge inputs: tanh must still keep actions in bounds
     assert td["action"].shape == (64, 2)
     assert td["action"].abs().max() <= 1.0
@@ -54,14 +54,14 @@ def test_actor_and_critic_shapes_and_bounds():
 
 def test_batched_action_spec_is_accepted():
     # env.action_spec is batched (N, 2); the networks must still work for any batch size.
-    actor, critic = make_ddpg_agent(OBS_DIM, Bounded(-1, 1, (5, 2)), actor_hidden=(8,), critic_hidden=(8,))
+    actor, critic = build_ddpg_agent(OBS_DIM, Bounded(-1, 1, (5, 2)), actor_hidden=(8,), critic_hidden=(8,))
     td = critic(actor(_obs(3)))
     assert td["action"].shape == (3, 2)
     assert td["state_action_value"].shape == (3, 1)
 
 
 def test_final_actor_layer_is_small():
-    actor, _ = make_ddpg_agent(OBS_DIM, SPEC)
+    actor, _ = build_ddpg_agent(OBS_DIM, SPEC)
     last = [m for m in actor.modules() if isinstance(m, nn.Linear)][-1]
     assert last.weight.abs().max() <= 3e-3 and last.bias.abs().max() <= 3e-3
     # so the first actions are far from the tanh saturation
@@ -70,14 +70,14 @@ def test_final_actor_layer_is_small():
 
 @pytest.mark.parametrize("name", sorted(ACTIVATIONS))
 def test_activations(name):
-    actor, critic = make_ddpg_agent(OBS_DIM, SPEC, actor_hidden=(8,), critic_hidden=(8,), activation=name)
+    actor, critic = build_ddpg_agent(OBS_DIM, SPEC, actor_hidden=(8,), critic_hidden=(8,), activation=name)
     assert any(isinstance(m, ACTIVATIONS[name]) for m in actor.modules())
     assert any(isinstance(m, ACTIVATIONS[name]) for m in critic.modules())
 
 
 def test_bad_activation_names_the_field():
     with pytest.raises(ValueError, match=r"algo\.activation.*'swish'"):
-        make_ddpg_agent(OBS_DIM, SPEC, activation="swish")
+        build_ddpg_agent(OBS_DIM, SPEC, activation="swish")
 
 
 # -------------------------------------------------------------------- noise
@@ -92,7 +92,8 @@ def test_inverse_step_variance_follows_one_over_step():
     torch.manual_seed(0)
     wide = Bounded(-100.0, 100.0, (2,))  # wide clipping bounds: clipping cannot bias the variance
     for decay in (1.0, 10.0):
-        policy = make_exploration_policy(_zero_actor(), wide, "inverse_step", scale=1.0, floor=0.0, decay_steps=decay)
+        policy = build_exploration_policy(_zero_actor(), wide, "inverse_step", scale=1.0, floor=0.0,
+                                          decay_steps=decay)
         noise = get_noise_module(policy)
         assert noise is policy[-1] and isinstance(noise, InverseStepGaussianNoise)
         t = 0
@@ -108,7 +109,8 @@ def test_inverse_step_variance_follows_one_over_step():
 def test_inverse_step_scale_and_floor():
     torch.manual_seed(1)
     wide = Bounded(-100.0, 100.0, (2,))
-    policy = make_exploration_policy(_zero_actor(), wide, "inverse_step", scale=2.0, floor=0.2, decay_steps=4.0)
+    policy = build_exploration_policy(_zero_actor(), wide, "inverse_step", scale=2.0, floor=0.2,
+                                      decay_steps=4.0)
     noise = policy[-1]
     assert noise.sigma.item() == pytest.approx(2.0)
     noise.step(4)  # variance 4 * 4 / 8 = 2
@@ -122,7 +124,8 @@ def test_inverse_step_scale_and_floor():
 
 def test_noisy_actions_are_clipped_to_the_spec():
     torch.manual_seed(2)
-    policy = make_exploration_policy(_zero_actor(), SPEC, "inverse_step", scale=10.0, floor=0.0, decay_steps=1.0)
+    policy = build_exploration_policy(_zero_actor(), SPEC, "inverse_step", scale=10.0, floor=0.0,
+                                      decay_steps=1.0)
     action = policy(_obs(2_000))["action"]
     assert action.abs().max() <= 1.0
     assert (action.abs() == 1.0).float().mean() > 0.5  # most samples hit the bounds
@@ -130,11 +133,11 @@ def test_noisy_actions_are_clipped_to_the_spec():
 
 def test_no_noise_under_deterministic_exploration():
     torch.manual_seed(3)
-    actor, _ = make_ddpg_agent(OBS_DIM, SPEC, actor_hidden=(8,), critic_hidden=(8,))
+    actor, _ = build_ddpg_agent(OBS_DIM, SPEC, actor_hidden=(8,), critic_hidden=(8,))
     td = _obs(256)
     clean = actor(td.clone())["action"]
     for schedule in ("inverse_step", "constant", "ou"):
-        policy = make_exploration_policy(actor, SPEC, schedule, scale=0.5, floor=0.1, decay_steps=10.0)
+        policy = build_exploration_policy(actor, SPEC, schedule, scale=0.5, floor=0.1, decay_steps=10.0)
         noisy_in = td.clone().set("is_init", torch.ones(256, 1, dtype=torch.bool))
         with set_exploration_type(ExplorationType.DETERMINISTIC):
             torch.testing.assert_close(policy(noisy_in.clone())["action"], clean)
@@ -145,16 +148,16 @@ def test_no_noise_under_deterministic_exploration():
 
 
 def test_state_dict_round_trip_restores_sigma_and_step_count():
-    actor, _ = make_ddpg_agent(OBS_DIM, SPEC, actor_hidden=(8,), critic_hidden=(8,))
-    policy = make_exploration_policy(actor, SPEC, "inverse_step", scale=1.0, floor=0.01, decay_steps=50.0)
+    actor, _ = build_ddpg_agent(OBS_DIM, SPEC, actor_hidden=(8,), critic_hidden=(8,))
+    policy = build_exploration_policy(actor, SPEC, "inverse_step", scale=1.0, floor=0.01, decay_steps=50.0)
     policy[-1].step(123)
     buf = io.BytesIO()
     torch.save(policy.state_dict(), buf)
     buf.seek(0)
     assert "module.1.sigma" in policy.state_dict() and "module.1.step_count" in policy.state_dict()
 
-    actor2, _ = make_ddpg_agent(OBS_DIM, SPEC, actor_hidden=(8,), critic_hidden=(8,))
-    restored = make_exploration_policy(actor2, SPEC, "inverse_step", scale=1.0, floor=0.01, decay_steps=50.0)
+    actor2, _ = build_ddpg_agent(OBS_DIM, SPEC, actor_hidden=(8,), critic_hidden=(8,))
+    restored = build_exploration_policy(actor2, SPEC, "inverse_step", scale=1.0, floor=0.01, decay_steps=50.0)
     assert int(restored[-1].step_count) == 0
     restored.load_state_dict(torch.load(buf))
     assert int(restored[-1].step_count) == 123
@@ -168,7 +171,7 @@ def test_state_dict_round_trip_restores_sigma_and_step_count():
 
 def test_constant_schedule():
     torch.manual_seed(4)
-    policy = make_exploration_policy(_zero_actor(), SPEC, "constant", scale=0.3, floor=0.0, decay_steps=1.0)
+    policy = build_exploration_policy(_zero_actor(), SPEC, "constant", scale=0.3, floor=0.0, decay_steps=1.0)
     noise = policy[-1]
     assert isinstance(noise, ConstantGaussianNoise)
     noise.step(10_000)
@@ -180,9 +183,9 @@ def test_constant_schedule():
 
 def test_ou_schedule_builds_and_stays_in_bounds():
     torch.manual_seed(5)
-    actor, _ = make_ddpg_agent(OBS_DIM, SPEC, actor_hidden=(8,), critic_hidden=(8,))
-    policy = make_exploration_policy(actor, Bounded(-1, 1, (4, 2)), "ou", scale=1.0, floor=0.0, decay_steps=1.0,
-                                     ou_theta=0.3, ou_sigma=0.5)
+    actor, _ = build_ddpg_agent(OBS_DIM, SPEC, actor_hidden=(8,), critic_hidden=(8,))
+    policy = build_exploration_policy(actor, Bounded(-1, 1, (4, 2)), "ou", scale=1.0, floor=0.0,
+                                      decay_steps=1.0, ou_theta=0.3, ou_sigma=0.5)
     noise = policy[-1]
     assert isinstance(noise, OUNoise)
     assert noise.ou.theta == 0.3 and noise.ou.sigma == 0.5
@@ -197,14 +200,14 @@ def test_ou_schedule_builds_and_stays_in_bounds():
 
 
 def test_bad_schedule_name_names_the_field():
-    actor, _ = make_ddpg_agent(OBS_DIM, SPEC, actor_hidden=(8,), critic_hidden=(8,))
+    actor, _ = build_ddpg_agent(OBS_DIM, SPEC, actor_hidden=(8,), critic_hidden=(8,))
     with pytest.raises(ValueError, match=r"algo\.noise\.schedule.*'linear'"):
-        make_exploration_policy(actor, SPEC, "linear", scale=1.0, floor=0.0, decay_steps=1.0)
+        build_exploration_policy(actor, SPEC, "linear", scale=1.0, floor=0.0, decay_steps=1.0)
 
 
 def test_bad_noise_parameters():
-    actor, _ = make_ddpg_agent(OBS_DIM, SPEC, actor_hidden=(8,), critic_hidden=(8,))
+    actor, _ = build_ddpg_agent(OBS_DIM, SPEC, actor_hidden=(8,), critic_hidden=(8,))
     with pytest.raises(ValueError, match=r"algo\.noise\.decay_steps"):
-        make_exploration_policy(actor, SPEC, "inverse_step", scale=1.0, floor=0.0, decay_steps=0.0)
+        build_exploration_policy(actor, SPEC, "inverse_step", scale=1.0, floor=0.0, decay_steps=0.0)
     with pytest.raises(ValueError, match=r"algo\.noise\.scale"):
-        make_exploration_policy(actor, SPEC, "constant", scale=-1.0, floor=0.0, decay_steps=1.0)
+        build_exploration_policy(actor, SPEC, "constant", scale=-1.0, floor=0.0, decay_steps=1.0)

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from usv_torchrl.evaluation import (
-    EPISODE_COLUMNS,
     convergence_episode,
     convergence_report,
     final_level,
@@ -188,7 +187,7 @@ def test_csv_round_trip_and_column_dict(tmp_path):
     path = tmp_path / "logs" / "episodes.csv"
     write_episode_csv(path, rows)
     header = path.read_text().splitlines()[0]
-    assert header == ",".join(EPISODE_COLUMNS)
+    assert header == ",".join(rows[0])  # the rows' own column order
     cols = read_episode_csv(path)
     assert cols["episode"].dtype.kind == "i"
     assert cols["return"].dtype.kind == "f"

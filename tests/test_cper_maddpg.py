@@ -4,29 +4,26 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from usv_torchrl.algorithms import algorithm_class
+from usv_torchrl.algorithms import algorithm_class, make_algorithm
 from usv_torchrl.algorithms.cper_maddpg import (
-    AGENTS, CPERMADDPGAlgorithm, cper_priority, joint_transitions, recency,
+    AGENTS,
+    CPERMADDPGAlgorithm,
+    cper_priority,
+    joint_transitions,
+    recency,
 )
 from usv_torchrl.training.factories import load_config, load_scenario, make_environment
 
-TINY = [
-    "env.num_envs=4", "env.steps_per_batch=4", "env.max_steps=30", "algo.warmup_frames=64",
-    "algo.batch_size=32", "algo.actor_hidden=[32,32]", "algo.critic_hidden=[32,32]", "episodes=8",
-    "eval.interval_episodes=4", "progress=false", "threads=1", "logger=none",
-]
+from conftest import TINY_RUN
 
-
-@pytest.fixture(autouse=True)
-def _one_thread():
-    torch.set_num_threads(1)
+TINY = [*TINY_RUN, "episodes=8", "eval.interval_episodes=4", "logger=none"]
 
 
 def _algorithm(*overrides):
     cfg = load_config(overrides=["algo=cper_maddpg", *TINY, *overrides])
     scenario = load_scenario(cfg)
     envs = [make_environment(cfg, scenario, direction=d) for d in ("forward", "backward")]
-    return CPERMADDPGAlgorithm(cfg, envs), envs
+    return make_algorithm(cfg, envs), envs
 
 
 def _batch(n, t, obs_dim, offset, direction):
@@ -61,7 +58,7 @@ def test_needs_two_collectors():
     cfg = load_config(overrides=["algo=cper_maddpg", "algo.collectors=1", *TINY])
     env = make_environment(cfg, load_scenario(cfg), direction="forward")
     with pytest.raises(ValueError, match="algo.collectors"):
-        CPERMADDPGAlgorithm(cfg, [env])
+        make_algorithm(cfg, [env])
 
 
 def test_directional_actor_uses_each_agents_actor():
@@ -151,6 +148,7 @@ def test_central_critic_sees_the_other_agents_action():
     assert grad.abs().sum() > 0
 
 
+@pytest.mark.e2e
 def test_tiny_training_run_and_reload(tmp_path):
     from usv_torchrl.evaluate import load_actor
     from usv_torchrl.train import train
@@ -169,4 +167,17 @@ def test_tiny_training_run_and_reload(tmp_path):
         a2 = algo.actor(td.clone()).get("action")
     assert torch.allclose(a1, a2)
     # the trained actors differ from each other (two agents, not one shared network)
-    assert not torch.allclose(a1[0::2], algo.actors["backward"](TensorDict({"observation": obs[0::2]}, [2]))["action"])
+    backward = algo.actors["backward"](TensorDict({"observation": obs[0::2]}, [2]))["action"]
+    assert not torch.allclose(a1[0::2], backward)
+
+
+def test_an_exported_directional_actor_is_split_into_the_two_agents_actors():
+    algo, _ = _algorithm()
+    state = CPERMADDPGAlgorithm.algorithm_state_from_actor(algo.actor.state_dict())
+    assert set(state) == {f"actor_{agent}" for agent in AGENTS}
+    for agent in AGENTS:
+        own = algo.actors[agent].state_dict()
+        assert state[f"actor_{agent}"].keys() == own.keys()
+        assert all(torch.equal(state[f"actor_{agent}"][k], v) for k, v in own.items())
+    again = CPERMADDPGAlgorithm.algorithm_state_from_actor(state)  # already in the checkpoint layout
+    assert again.keys() == state.keys() and all(again[k] is state[k] for k in state)

@@ -12,20 +12,12 @@ from usv_torchrl.algorithms.dqn import ACTION_INDEX, DQNAlgorithm, action_grid
 from usv_torchrl.train import train
 from usv_torchrl.training.factories import load_config, load_scenario, make_environment
 
-TINY = [
-    "env.num_envs=4", "env.steps_per_batch=4", "env.max_steps=30", "algo.warmup_frames=64",
-    "algo.batch_size=32", "algo.actor_hidden=[32,32]", "algo.critic_hidden=[32,32]", "episodes=8",
-    "eval.interval_episodes=4", "progress=false", "threads=1", "logger=none",
-]
+from conftest import TINY_RUN
+
+# DQN has no actor network: its schema has no algo.actor_hidden.
+TINY = [*(o for o in TINY_RUN if not o.startswith("algo.actor_hidden=")),
+        "episodes=8", "eval.interval_episodes=4", "logger=none"]
 SMALL = ["algo=dqn", "env.num_envs=4", "algo.batch_size=16", "algo.critic_hidden=[32,32]", "threads=1"]
-
-
-@pytest.fixture(autouse=True)
-def _one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
 
 
 def _algorithm(overrides=()):
@@ -46,6 +38,9 @@ def test_preset_composes():
     base = load_config()
     for key in ("critic_hidden", "gamma", "tau", "batch_size"):
         assert cfg.algo[key] == base.algo[key], key
+    # DQN's own schema: no actor, no action noise, no other family's blocks.
+    for key in ("actor_hidden", "noise", "cper", "td3", "imitation", "residual"):
+        assert key not in cfg.algo, key
 
 
 def test_policy_actions_are_grid_points_in_bounds():
@@ -124,6 +119,7 @@ def test_updates_reduce_td_loss_on_a_fixed_batch():
     assert not torch.allclose(before, after)  # the actor shares the trained Q network
 
 
+@pytest.mark.e2e
 def test_tiny_training_run_and_checkpoint_roundtrip(tmp_path):
     from usv_torchrl.evaluate import load_actor
 
@@ -135,7 +131,8 @@ def test_tiny_training_run_and_checkpoint_roundtrip(tmp_path):
     ckpt = tmp_path / "checkpoints" / "last.pt"
     assert ckpt.exists()
     header = (tmp_path / "episodes.csv").read_text().splitlines()[0].split(",")
-    rows = [dict(zip(header, line.split(","))) for line in (tmp_path / "episodes.csv").read_text().splitlines()[1:]]
+    lines = (tmp_path / "episodes.csv").read_text().splitlines()[1:]
+    rows = [dict(zip(header, line.split(","))) for line in lines]
     assert {float(r["return"]) for r in rows} <= {5.0, -2.0, 0.0}  # sparse reward
 
     actor, state = load_actor(ckpt)

@@ -23,17 +23,6 @@ MAP80 = resolve_scenario("map_25x25_80")
 DEVICES = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    # Small batched ops gain nothing from a second thread, and on a loaded 2-core machine every
-    # parallel region (torch.max/min with a dim, even on 10 elements) can wait a scheduler
-    # time slice (~8 ms) for the other thread.
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
-
-
 def make_scenario(start, goal, obstacles=(), size=(20.0, 20.0), goal_radius=0.5, safety_radius=0.0):
     return Scenario(size=size, start=start, goal=goal, obstacles=tuple(obstacles), goal_radius=goal_radius,
                     safety_radius=safety_radius)

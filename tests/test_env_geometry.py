@@ -17,16 +17,6 @@ from usv_torchrl.scenario import Circle, Polygon, Rect, Scenario
 F64 = torch.float64
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    # Small batched ops gain nothing from a second thread, and on a loaded 2-core machine every
-    # parallel region (torch.max/min with a dim, even on 10 elements) can wait a scheduler
-    # time slice (~8 ms) for the other thread.
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
-
 CIRCLE = Circle((3.0, 4.0), 1.5)
 RECT = Rect((6.0, 1.0), (9.0, 2.0))
 TRIANGLE_CCW = Polygon(((12.0, 1.0), (15.0, 1.0), (13.0, 4.0)))
@@ -70,7 +60,8 @@ def probe_points(o) -> list[tuple[float, float]]:
     if isinstance(o, Circle):
         (cx, cy), r = o.center, o.radius
         # (the exact centre has no unique nearest point; 1e-3 off it does)
-        pts = [(cx + 1e-3, cy), (cx + 0.3, cy - 0.2), (cx + r, cy), (cx, cy - r), (cx + r + 2.0, cy + 1.0), (cx - 0.9 * r, cy)]
+        pts = [(cx + 1e-3, cy), (cx + 0.3, cy - 0.2), (cx + r, cy), (cx, cy - r), (cx + r + 2.0, cy + 1.0),
+               (cx - 0.9 * r, cy)]
         lo, hi = (cx - r - 2, cy - r - 2), (cx + r + 2, cy + r + 2)
     else:
         g = shapely_geom(o)

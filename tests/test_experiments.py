@@ -49,7 +49,10 @@ def expand(params) -> list[list[str]]:
     axes = []
     for key, value in params.items():
         (override,) = parser.parse_overrides([f"{key}={value}"])
-        values = list(override.sweep_string_iterator()) if override.is_sweep_override() else [override.get_value_element_as_str()]
+        if override.is_sweep_override():
+            values = list(override.sweep_string_iterator())
+        else:
+            values = [override.get_value_element_as_str()]
         axes.append([f"{key}={v}" for v in values])
     return [list(combo) for combo in itertools.product(*axes)]
 

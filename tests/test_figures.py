@@ -10,13 +10,13 @@ import pytest
 
 from usv_torchrl.evaluation import bidirectional_path
 from usv_torchrl.plotting import (
+    figures,
     plot_path_on_map,
     plot_return_curve,
     plot_return_curves,
     plot_steering_and_distance,
     plot_xy_per_step,
 )
-from usv_torchrl.plotting import figures
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

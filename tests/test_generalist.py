@@ -13,8 +13,14 @@ from usv_torchrl.train import train
 from usv_torchrl.training.checkpoint import ACTOR_FORMAT, export_actor, load_checkpoint
 from usv_torchrl.training.factories import load_config, load_map_pool, load_scenario
 from usv_torchrl.training.map_pool import (
-    GeneratorConfig, curriculum_limit, generator_config, map_pool, validation_maps,
+    GeneratorConfig,
+    curriculum_limit,
+    generator_config,
+    map_pool,
+    validation_maps,
 )
+
+from conftest import TINY_RUN
 
 SMALL = GeneratorConfig(n_maps=12, seed=3, n_obstacles=[2, 8])
 
@@ -100,13 +106,10 @@ def test_pool_limit_restricts_per_reset_draws_and_survives_a_sim_state_round_tri
 
 
 # ---------------------------------------------------------------------------------- training
-TINY = [
-    "env.num_envs=4", "env.steps_per_batch=4", "env.max_steps=30", "algo.warmup_frames=64",
-    "algo.batch_size=32", "algo.actor_hidden=[32,32]", "algo.critic_hidden=[32,32]",
-    "progress=false", "threads=1", "logger=none",
-]
+TINY = [*TINY_RUN, "logger=none"]
 
 
+@pytest.mark.e2e
 def test_td3_trains_and_delays_the_actor(tmp_path):
     cfg = load_config(overrides=["algo.family=td3", "algo.td3.policy_delay=3", "episodes=6",
                                  "eval.interval_episodes=100", f"run_dir={tmp_path}", *TINY])
@@ -172,6 +175,7 @@ def test_imitation_fills_the_buffer_with_labelled_demonstrations_and_learns_from
         make_algorithm(bad, [make_environment(bad, scenario)])
 
 
+@pytest.mark.e2e
 def test_generalist_trains_on_a_pool_with_curriculum_evaluates_held_out_maps_and_exports(tmp_path):
     pytest.importorskip("usv_torchrl.evaluation.suite")
     run = tmp_path / "run"
@@ -214,8 +218,9 @@ def test_generalist_trains_on_a_pool_with_curriculum_evaluates_held_out_maps_and
 
 
 def test_random_start_and_goal_pairs_through_the_config():
-    cfg = load_config(overrides=["scenario=random", "scenario.generator.n_maps=6", "scenario.generator.n_obstacles=[1,3]",
-                                 "scenario.generator.start=random", "scenario.generator.goal=random", "eval.suite_maps=2"])
+    cfg = load_config(overrides=["scenario=random", "scenario.generator.n_maps=6",
+                                 "scenario.generator.n_obstacles=[1,3]", "scenario.generator.start=random",
+                                 "scenario.generator.goal=random", "eval.suite_maps=2"])
     pool, _, _ = load_map_pool(cfg)
     starts = {s.start for s in pool}
     assert len(starts) == 6 and (1.0, 1.0) not in starts

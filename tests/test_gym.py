@@ -21,14 +21,6 @@ HARMLESS = ("observation space minimum value is -infinity", "observation space m
             "not having a spec", "render")
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)  # see tests/test_env.py
-    yield
-    torch.set_num_threads(n)
-
-
 @pytest.mark.parametrize("options", [{}, {"k_nearest": None, "initial_heading": [-90, 90], "reward": "sparse"}])
 def test_gymnasium_env_checker(options):
     env = USVGymEnv("paper_20x20", **options)

@@ -1,4 +1,4 @@
-"""The planner + tracker baseline and demonstrator (``usv_torchrl.planning.path_follower``)."""
+"""The planner + tracker baseline and demonstrator (``usv_torchrl.controllers.path_follower``)."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ import torch
 from tensordict import TensorDict
 
 from usv_torchrl.algorithms.imitation import EXPERT_KEY, Imitation, NoisyExpert
-from usv_torchrl.envs import USVEnv
-from usv_torchrl.envs.kinematics import KinematicLimits
-from usv_torchrl.planning.path_follower import PathFollowerPolicy, planned_paths
+from usv_torchrl.controllers.path_follower import PathFollowerPolicy
+from usv_torchrl.envs import USVEnv, USVEnvConfig
+from usv_torchrl.planning.route import planned_paths
 from usv_torchrl.scenario import Circle, Rect, Scenario
 from usv_torchrl.scenario.generator import random_scenarios
 
@@ -31,20 +31,20 @@ def _first_outcomes(td):
 def test_target_point_is_lookahead_metres_along_the_plan():
     path = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])
     pol = PathFollowerPolicy([path], lambda: torch.tensor([0, 0, 0]), lambda: torch.tensor([0, 0, 1]),
-                             KinematicLimits(), lookahead=2.0)
+                             USVEnvConfig().kinematics, lookahead=2.0)
     pos = torch.tensor([[3.0, 1.0], [9.5, 0.0], [10.0, 9.0]])
     target = pol.target_points(pos)
     # nearest point (3, 0) + 2 m -> (5, 0); (9.5, 0) + 2 m turns the corner -> (10, 1.5);
     # the third boat follows the plan backwards: nearest (10, 9), 2 m back toward (10, 0) -> (10, 7).
     torch.testing.assert_close(target, torch.tensor([[5.0, 0.0], [10.0, 1.5], [10.0, 7.0]]))
     # near the end of the plan the target is its last point
-    end = PathFollowerPolicy([path], lambda: torch.tensor([0]), lambda: torch.tensor([0]), KinematicLimits(),
-                             lookahead=2.0)
+    end = PathFollowerPolicy([path], lambda: torch.tensor([0]), lambda: torch.tensor([0]),
+                             USVEnvConfig().kinematics, lookahead=2.0)
     torch.testing.assert_close(end.target_points(torch.tensor([[10.0, 9.5]])), torch.tensor([[10.0, 10.0]]))
 
 
 def test_hand_checked_actions():
-    lim = KinematicLimits()
+    lim = USVEnvConfig().kinematics
     pol = PathFollowerPolicy([np.array([[0.0, 0.0], [10.0, 0.0]])], lambda: torch.tensor([0]),
                              lambda: torch.tensor([0]), lim, lookahead=1.0)
     td = TensorDict({"position": torch.tensor([[0.0, 0.0]]), "heading": torch.tensor([[0.0]]),
@@ -106,13 +106,13 @@ def test_noisy_expert_keeps_the_clean_label():
 
 def test_pure_behaviour_cloning_loss_is_the_squared_action_error():
     from omegaconf import OmegaConf
-
-    from usv_torchrl.agents import make_ddpg_agent
     from torchrl.data import Bounded
 
+    from usv_torchrl.agents import build_ddpg_agent
+
     env = USVEnv(OPEN, batch_size=[2], k_nearest=1)
-    actor, _ = make_ddpg_agent(env.observation_dim, Bounded(-1.0, 1.0, shape=(2,)), actor_hidden=(8,),
-                               critic_hidden=(8,))
+    actor, _ = build_ddpg_agent(env.observation_dim, Bounded(-1.0, 1.0, shape=(2,)), actor_hidden=(8,),
+                                critic_hidden=(8,))
     cfg = OmegaConf.create({"margin": 0.4, "lookahead": 1.5, "demo_noise": 0.1, "bc_weight": 2.0, "rl_weight": 0.0})
     im = Imitation(cfg, [env], actor)
     obs = torch.randn(4, env.observation_dim)

@@ -14,21 +14,22 @@ import usv_torchrl.train as train_mod
 from usv_torchrl.agents import get_noise_module
 from usv_torchrl.config import env_options
 from usv_torchrl.envs.rewards import REWARD_TERMS
-from usv_torchrl.evaluate import EVAL_KEYS, load_actor
-from usv_torchrl.evaluation.greedy import greedy_evaluation
+from usv_torchrl.evaluate import load_actor
+from usv_torchrl.evaluation.greedy import EVAL_KEYS, greedy_evaluation
 from usv_torchrl.training.checkpoint import load_checkpoint, seed_everything
 from usv_torchrl.training.episodes import EpisodeTracker
 from usv_torchrl.training.factories import (
-    load_config, load_scenario, make_collectors, make_ddpg_agent, make_environment, make_exploration,
+    load_config,
+    load_scenario,
+    make_collectors,
+    make_ddpg_agent,
+    make_environment,
+    make_exploration,
 )
 
-torch.set_num_threads(1)
+from conftest import TINY_RUN
 
-TINY = [
-    "env.num_envs=4", "env.steps_per_batch=4", "algo.warmup_frames=64", "algo.batch_size=32",
-    "algo.actor_hidden=[32,32]", "algo.critic_hidden=[32,32]", "episodes=10", "eval.interval_episodes=5",
-    "progress=false", "threads=1", "logger=csv", "env.max_steps=30",
-]
+TINY = [*TINY_RUN, "episodes=10", "eval.interval_episodes=5", "logger=csv"]
 STRAIGHT_DIAGONAL = math.hypot(19.0, 19.0)  # open_20x20: start (0, 0), goal (19, 19)
 
 
@@ -247,14 +248,14 @@ def tiny_run(tmp_path_factory):
     captured = {}
     import usv_torchrl.algorithms.ddpg as ddpg_mod
 
-    real = ddpg_mod.make_ddpg_agent
+    real = ddpg_mod.build_ddpg_agent
 
-    def spy(cfg, env):
-        captured["actor"], captured["critic"] = real(cfg, env)
+    def spy(*args, **kwargs):
+        captured["actor"], captured["critic"] = real(*args, **kwargs)
         return captured["actor"], captured["critic"]
 
     mp = pytest.MonkeyPatch()
-    mp.setattr(ddpg_mod, "make_ddpg_agent", spy)
+    mp.setattr(ddpg_mod, "build_ddpg_agent", spy)
     try:
         final = train_mod.train(_tiny_cfg("scenario=open_20x20", f"run_dir={run_dir}"))
     finally:
@@ -262,6 +263,7 @@ def tiny_run(tmp_path_factory):
     return run_dir, final, captured["actor"]
 
 
+@pytest.mark.e2e
 def test_noise_sigma_decays_over_training(tiny_run):
     run_dir, _, _ = tiny_run
     cfg = _tiny_cfg("scenario=open_20x20")
@@ -278,6 +280,7 @@ def test_noise_sigma_decays_over_training(tiny_run):
     assert logged[-1] < logged[0]
 
 
+@pytest.mark.e2e
 def test_load_actor_reproduces_the_trained_actor(tiny_run):
     run_dir, final, trained = tiny_run
     actor, state = load_actor(run_dir)

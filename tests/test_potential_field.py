@@ -8,15 +8,13 @@ import pytest
 import torch
 from tensordict import TensorDict
 
+from usv_torchrl.controllers.potential_field import PotentialFieldPolicy
 from usv_torchrl.envs import USVEnv
-from usv_torchrl.envs.kinematics import KinematicLimits, integrate
-from usv_torchrl.envs.usv_env import OBSERVATION_FIELDS, OBSTACLE_FIELDS
-from usv_torchrl.planning.potential_field import PotentialFieldPolicy
+from usv_torchrl.envs.kinematics import integrate
+from usv_torchrl.envs.usv_env import OBSERVATION_FIELDS, OBSTACLE_FIELDS, USVEnvConfig
 from usv_torchrl.scenario import Scenario
 from usv_torchrl.scenario.generator import random_scenarios
 from usv_torchrl.scenario.schema import Circle
-
-torch.set_num_threads(1)
 
 EMPTY = Scenario(size=(20, 20), start=(1, 1), goal=(19, 19), obstacles=(), name="empty")
 ENV_KW = dict(direction="forward", min_speed=0.2, max_steps=150)
@@ -72,8 +70,9 @@ def test_goal_dead_ahead_steers_straight_and_accelerates():
 
 def test_steering_sign_follows_kinematics():
     # Positive steering turns counter-clockwise (heading grows), i.e. to port = body +y.
-    lim = KinematicLimits()
-    _, heading, *_ = integrate(lim, torch.tensor([[0.5, 0.0]]), torch.zeros(1, 2), torch.zeros(1), torch.ones(1), torch.zeros(1))
+    lim = USVEnvConfig().kinematics
+    _, heading, *_ = integrate(lim, torch.tensor([[0.5, 0.0]]), torch.zeros(1, 2), torch.zeros(1), torch.ones(1),
+                               torch.zeros(1))
     assert heading.item() > 0
     policy = PotentialFieldPolicy(0, limits=lim)
     port = policy.actions(_obs(goal=(10.0, 1.0)))[0, 0].item()
@@ -89,7 +88,8 @@ def test_damping_opposes_the_turn_rate():
     policy = PotentialFieldPolicy(0)
     steer = policy.actions(_obs(goal=(10.0, 0.0), omega=0.5))[0, 0].item()
     lim = policy.limits
-    assert steer == pytest.approx(-policy.damping_gain * 0.5 * lim.max_angular_velocity / lim.max_angular_acceleration, rel=1e-4)
+    expected = -policy.damping_gain * 0.5 * lim.max_angular_velocity / lim.max_angular_acceleration
+    assert steer == pytest.approx(expected, rel=1e-4)
 
 
 def test_obstacle_ahead_pushes_away_and_slows_down():

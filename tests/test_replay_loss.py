@@ -7,9 +7,9 @@ import torch
 from tensordict import TensorDict
 from torchrl.data import Bounded
 
-from usv_torchrl.agents import make_ddpg_agent
-from usv_torchrl.training.loss import make_loss_module, make_optimizers, make_target_updater, update_step
-from usv_torchrl.training.replay import PRIORITY_KEY, anneal_beta, make_replay_buffer
+from usv_torchrl.agents import build_ddpg_agent
+from usv_torchrl.training.loss import build_loss_module, build_optimizers, build_target_updater, update_step
+from usv_torchrl.training.replay import PRIORITY_KEY, anneal_beta, build_replay_buffer
 
 OBS_DIM = 4
 GAMMA = 0.9
@@ -35,10 +35,10 @@ def _data(n: int, seed: int = 0) -> TensorDict:
 
 def _setup(seed: int = 0):
     torch.manual_seed(seed)
-    actor, critic = make_ddpg_agent(OBS_DIM, SPEC, actor_hidden=(16,), critic_hidden=(16,))
-    loss = make_loss_module(actor, critic, gamma=GAMMA)
-    updater = make_target_updater(loss, tau=TAU)
-    actor_opt, critic_opt = make_optimizers(loss, actor_lr=1e-3, critic_lr=1e-3)
+    actor, critic = build_ddpg_agent(OBS_DIM, SPEC, actor_hidden=(16,), critic_hidden=(16,))
+    loss = build_loss_module(actor, critic, gamma=GAMMA)
+    updater = build_target_updater(loss, tau=TAU)
+    actor_opt, critic_opt = build_optimizers(loss, actor_lr=1e-3, critic_lr=1e-3)
     return actor, critic, loss, updater, actor_opt, critic_opt
 
 
@@ -51,7 +51,7 @@ def _tree(buffer, index) -> torch.Tensor:
 
 
 def test_sample_has_index_and_weights():
-    rb = make_replay_buffer(100, 16, alpha=0.6, beta=0.4, eps=1e-6)
+    rb = build_replay_buffer(100, 16, alpha=0.6, beta=0.4, eps=1e-6)
     rb.extend(_data(40))
     sample = rb.sample()
     assert sample.batch_size == (16,)
@@ -60,7 +60,7 @@ def test_sample_has_index_and_weights():
 
 
 def test_alpha_zero_is_uniform():
-    rb = make_replay_buffer(100, 1000, alpha=0.0, beta=1.0, eps=1e-6)
+    rb = build_replay_buffer(100, 1000, alpha=0.0, beta=1.0, eps=1e-6)
     rb.extend(_data(50))
     g = torch.Generator().manual_seed(1)
     rb.update_priority(torch.arange(0, 50, 3), torch.rand(17, generator=g) * 100)
@@ -76,7 +76,7 @@ def test_alpha_zero_is_uniform():
 
 
 def test_importance_weights_and_beta_annealing():
-    rb = make_replay_buffer(10, 64, alpha=1.0, beta=0.4, eps=0.0)
+    rb = build_replay_buffer(10, 64, alpha=1.0, beta=0.4, eps=0.0)
     rb.extend(_data(4))
     priorities = torch.tensor([1.0, 2.0, 4.0, 8.0])
     rb.update_priority(torch.arange(4), priorities)
@@ -96,7 +96,7 @@ def test_importance_weights_and_beta_annealing():
 
 
 def test_new_items_get_the_max_priority():
-    rb = make_replay_buffer(100, 8, alpha=1.0, beta=0.4, eps=0.0)
+    rb = build_replay_buffer(100, 8, alpha=1.0, beta=0.4, eps=0.0)
     rb.extend(_data(4))
     rb.update_priority(torch.arange(4), torch.tensor([0.5, 3.0, 0.1, 0.2]))
     rb.extend(_data(2, seed=1))
@@ -160,7 +160,7 @@ def test_td_abs_error_matches_hand_computed_target():
 def test_priorities_written_back_are_abs_td_error_plus_eps_to_the_alpha():
     alpha, eps = 0.6, 1e-3
     _, _, loss, updater, actor_opt, critic_opt = _setup()
-    rb = make_replay_buffer(200, 32, alpha=alpha, beta=0.5, eps=eps)
+    rb = build_replay_buffer(200, 32, alpha=alpha, beta=0.5, eps=eps)
     rb.extend(_data(100))
     batch = rb.sample()
     idx = batch["index"]
@@ -224,21 +224,41 @@ def test_target_networks_move_by_tau():
 
 def test_update_step_metrics_and_grad_clipping():
     _, _, loss, updater, actor_opt, critic_opt = _setup()
-    rb = make_replay_buffer(100, 16, alpha=0.6, beta=0.4, eps=1e-6)
+    rb = build_replay_buffer(100, 16, alpha=0.6, beta=0.4, eps=1e-6)
     rb.extend(_data(50))
     m = update_step(loss, actor_opt, critic_opt, updater, rb.sample(), buffer=rb, max_grad_norm=1e-3)
-    assert set(m) == {"loss_actor", "loss_value", "td_abs_error", "q_value", "grad_norm_actor", "grad_norm_critic"}
+    assert set(m) == {"loss_actor", "loss_value", "td_abs_error", "q_value",
+                      "grad_norm_actor", "grad_norm_critic"}
     assert all(isinstance(v, float) and v == v for v in m.values())
     m = update_step(loss, actor_opt, critic_opt, updater, rb.sample())
     assert set(m) == {"loss_actor", "loss_value", "td_abs_error", "q_value"}
 
 
 def test_bad_arguments():
-    actor, critic = make_ddpg_agent(OBS_DIM, SPEC, actor_hidden=(8,), critic_hidden=(8,))
+    actor, critic = build_ddpg_agent(OBS_DIM, SPEC, actor_hidden=(8,), critic_hidden=(8,))
     with pytest.raises(ValueError, match="algo.gamma"):
-        make_loss_module(actor, critic, gamma=1.5)
+        build_loss_module(actor, critic, gamma=1.5)
     with pytest.raises(ValueError, match="algo.loss_function"):
-        make_loss_module(actor, critic, gamma=0.9, loss_function="huber")
-    loss = make_loss_module(actor, critic, gamma=0.9)
+        build_loss_module(actor, critic, gamma=0.9, loss_function="huber")
+    loss = build_loss_module(actor, critic, gamma=0.9)
     with pytest.raises(ValueError, match="algo.tau"):
-        make_target_updater(loss, tau=0.0)
+        build_target_updater(loss, tau=0.0)
+
+
+def test_a_buffer_without_a_default_batch_size_samples_what_it_is_asked():
+    rb = build_replay_buffer(100, None, alpha=0.6, beta=0.4, eps=1e-6)
+    rb.extend(_data(20))
+    assert rb.sample(7).shape == (7,)
+    with pytest.raises(ValueError, match="size and batch_size"):
+        build_replay_buffer(100, 0, alpha=0.6, beta=0.4, eps=1e-6)
+
+
+# ------------------------------------------------------------------- the cfg-taking factories
+def test_the_factories_docstring_example_runs():
+    # The module docstring of training/factories.py is the usage example of the make_* layer.
+    import doctest
+
+    import usv_torchrl.training.factories as factories
+
+    result = doctest.testmod(factories, optionflags=doctest.ELLIPSIS)
+    assert result.attempted >= 10 and result.failed == 0

@@ -13,11 +13,9 @@ from omegaconf import OmegaConf
 from usv_torchrl.report import build_report, main
 from usv_torchrl.training.factories import load_config
 
-TINY = [
-    "env.num_envs=4", "env.steps_per_batch=4", "env.max_steps=30", "algo.warmup_frames=64",
-    "algo.batch_size=32", "algo.actor_hidden=[32,32]", "algo.critic_hidden=[32,32]", "episodes=8",
-    "eval.interval_episodes=4", "progress=false", "threads=1", "logger=none",
-]
+from conftest import TINY_RUN
+
+TINY = [*TINY_RUN, "episodes=8", "eval.interval_episodes=4", "logger=none"]
 
 # (algo, seed) -> eval.json numbers
 EVALS = {
@@ -135,6 +133,7 @@ def test_figures_and_paths_without_checkpoint_are_reported(multirun, capsys):
     assert sum(r["seeds"] for r in result["rows"]) == 4 and len(result["missing"]) == 3
 
 
+@pytest.mark.e2e
 def test_paths_are_re_evaluated_from_checkpoints(tmp_path):
     from usv_torchrl.train import train
 

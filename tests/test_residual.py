@@ -6,15 +6,17 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from usv_torchrl.agents.residual import ResidualActor, make_residual_actor
-from usv_torchrl.envs import USVEnv
-from usv_torchrl.envs.kinematics import KinematicLimits
-from usv_torchrl.planning.potential_field import PotentialFieldPolicy
+from usv_torchrl.agents.residual import ResidualActor, build_residual_actor
+from usv_torchrl.controllers.potential_field import PotentialFieldPolicy
+from usv_torchrl.envs import USVEnv, USVEnvConfig
 from usv_torchrl.scenario.generator import random_scenarios
 from usv_torchrl.train import train
 from usv_torchrl.training.factories import load_config
 
+from conftest import TINY_RUN
+
 MAPS = random_scenarios(4, seed=5, n_obstacles=(10, 20))
+LIMITS = USVEnvConfig().kinematics  # the paper's limits
 
 
 def _obs(k=8, n=16):
@@ -25,8 +27,8 @@ def _obs(k=8, n=16):
 
 def test_starts_as_the_potential_field_and_stays_in_bounds():
     obs, env = _obs()
-    actor = make_residual_actor(env.observation_dim, 8, 10.0, KinematicLimits(), hidden=(32, 32), scale=1.0)
-    prior = PotentialFieldPolicy(8, 10.0, KinematicLimits()).actions(obs)
+    actor = build_residual_actor(env.observation_dim, 8, 10.0, LIMITS, hidden=(32, 32), scale=1.0)
+    prior = PotentialFieldPolicy(8, 10.0, LIMITS).actions(obs)
     a = actor(TensorDict({"observation": obs}, [obs.shape[0]]))["action"]
     assert (a - prior).abs().max() < 0.02  # the correction starts near zero
     actor.net[-1].bias.data.fill_(10.0)  # a saturated correction: still within the bounds
@@ -36,7 +38,7 @@ def test_starts_as_the_potential_field_and_stays_in_bounds():
 
 def test_gradient_reaches_the_correction_when_the_prior_is_on_the_bound():
     obs, env = _obs()
-    actor = make_residual_actor(env.observation_dim, 8, 10.0, KinematicLimits(), hidden=(16,), scale=2.0)
+    actor = build_residual_actor(env.observation_dim, 8, 10.0, LIMITS, hidden=(16,), scale=2.0)
     actor.net[-1].bias.data.fill_(5.0)  # prior + 2 * tanh(5) > 1 on the throttle: clipped
     td = actor(TensorDict({"observation": obs}, [obs.shape[0]]))
     assert (td["action"][:, 1] == 1.0).all()
@@ -48,16 +50,15 @@ def test_bad_arguments():
     with pytest.raises(ValueError, match="scale"):
         ResidualActor(PotentialFieldPolicy(1), torch.nn.Linear(19, 2), scale=0.0)
     with pytest.raises(ValueError, match="expects 47"):
-        make_residual_actor(20, 8, 10.0, KinematicLimits())
+        build_residual_actor(20, 8, 10.0, LIMITS)
 
 
-TINY = [
-    "env.num_envs=4", "env.steps_per_batch=4", "env.max_steps=30", "algo.warmup_frames=0",
-    "algo.batch_size=32", "algo.actor_hidden=[32,32]", "algo.critic_hidden=[32,32]",
-    "progress=false", "threads=1", "logger=none", "episodes=6", "eval.interval_episodes=100",
-]
+# Learning from the first batch: no random warm-up.
+TINY = [*(o for o in TINY_RUN if not o.startswith("algo.warmup_frames=")), "algo.warmup_frames=0", "logger=none",
+        "episodes=6", "eval.interval_episodes=100"]
 
 
+@pytest.mark.e2e
 def test_critic_first_then_actor_and_the_checkpoint_rebuilds_the_residual_actor(tmp_path):
     cfg = load_config(overrides=["algo.residual.enabled=true", "algo.actor_start_updates=2", "env.k_nearest=3",
                                  f"run_dir={tmp_path}", *TINY])

@@ -9,11 +9,10 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from usv_torchrl.agents.residual import make_residual_actor
-from usv_torchrl.envs import USVEnv
-from usv_torchrl.envs.kinematics import KinematicLimits
+from usv_torchrl.agents.residual import build_residual_actor
+from usv_torchrl.controllers.potential_field import ROUTE_GUIDED_GAINS, PotentialFieldPolicy
+from usv_torchrl.envs import USVEnv, USVEnvConfig
 from usv_torchrl.evaluate import evaluate_suite
-from usv_torchrl.planning.potential_field import ROUTE_GUIDED_GAINS, PotentialFieldPolicy
 from usv_torchrl.planning.route import Routes, planned_path
 from usv_torchrl.scenario import Rect, Scenario
 from usv_torchrl.scenario.generator import random_scenarios
@@ -55,7 +54,8 @@ def test_planned_path_goes_round_the_wall_with_the_margin_and_is_cached():
 
 def test_guided_observation_on_open_water_hand_computed():
     plain = USVEnv(OPEN, batch_size=[1], k_nearest=2).reset()["observation"][0]
-    guided = USVEnv(OPEN, batch_size=[1], k_nearest=2, guidance="route", guidance_lookahead=1.5).reset()["observation"][0]
+    guided_env = USVEnv(OPEN, batch_size=[1], k_nearest=2, guidance="route", guidance_lookahead=1.5)
+    guided = guided_env.reset()["observation"][0]
     # Facing the goal along the route: the route point 1.5 m dead ahead, 18 m of route to go.
     torch.testing.assert_close(guided[2:7], torch.tensor([0.15, 0.0, 1.8, 1.0, 0.0]), rtol=0, atol=1e-6)
     torch.testing.assert_close(guided[[0, 1, 4, 5, 6]], plain[[0, 1, 4, 5, 6]])
@@ -120,7 +120,8 @@ def test_bad_guidance_options_and_prior_gains_are_named():
     with pytest.raises(ValueError, match="guidance_margin"):
         USVEnv(OPEN, batch_size=[1], guidance="route", guidance_margin=-1.0)
     with pytest.raises(ValueError, match=r"prior_gains.*'repulsive_gian'"):
-        make_residual_actor(15 + 4 * 2, 2, 10.0, KinematicLimits(), prior_gains={"repulsive_gian": 0.2})
+        build_residual_actor(15 + 4 * 2, 2, 10.0, USVEnvConfig().kinematics,
+                             prior_gains={"repulsive_gian": 0.2})
 
 
 def test_generalist_preset_is_route_guided_and_local_preset_is_not():

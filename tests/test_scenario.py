@@ -11,8 +11,8 @@ import pytest
 import shapely
 from shapely.geometry import Point
 
-from usv_torchrl.planning import NoPathError, shortest_path
-from usv_torchrl.scenario import Circle, Polygon, Rect, Scenario, ScenarioError
+from usv_torchrl.planning import shortest_path
+from usv_torchrl.scenario import Circle, NoPathError, Polygon, Rect, Scenario, ScenarioError
 from usv_torchrl.scenario.__main__ import main
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -48,6 +48,7 @@ def test_it_rebuilds_as_the_residual_actor_with_bounded_actions(name):
     assert a.shape == (7, 2) and a.abs().max() <= 1.0
 
 
+@pytest.mark.e2e
 def test_it_plans_on_a_user_map_from_the_command_line(tmp_path):
     user_map = tmp_path / "my_map.yaml"
     user_map.write_text(

@@ -10,8 +10,9 @@ import pytest
 import shapely
 from shapely.geometry import LineString, Point
 
-from usv_torchrl.planning import CLEARANCE_TOL, NoPathError, path_exists, shortest_path
+from usv_torchrl.planning import shortest_path
 from usv_torchrl.scenario import Circle, Polygon, Rect, Scenario, ScenarioError, random_scenario
+from usv_torchrl.scenario.free_water import CLEARANCE_TOL, NoPathError, path_exists
 
 PRESETS = Path(__file__).resolve().parents[1] / "conf" / "scenario"
 TOL = 1e-5  # lengths: the planner's clearance tolerance adds ~1e-6 m per bend

@@ -31,8 +31,6 @@ from usv_torchrl.planning import shortest_path
 from usv_torchrl.plotting import plot_contact_sheet
 from usv_torchrl.scenario import Circle, Scenario
 
-torch.set_num_threads(1)
-
 ROOT = Path(__file__).resolve().parents[1]
 CLI_ENV = os.environ | {"CI": "true", "OMP_NUM_THREADS": "1"}
 ENV = {"k_nearest": 5, "min_speed": 0.2, "max_steps": 150}
@@ -193,7 +191,7 @@ def test_reference_suite_is_the_lower_bound(maps_dir):
 
 
 def test_apf_on_the_open_lake():
-    pf = pytest.importorskip("usv_torchrl.planning.potential_field")
+    pf = pytest.importorskip("usv_torchrl.controllers.potential_field")
     from usv_torchrl.evaluation.suite import make_suite_env
 
     env = make_suite_env([EMPTY], {"k_nearest": 8})
@@ -235,10 +233,10 @@ def _export(path: Path, family: str, actor, algo_overrides=None) -> Path:
 
 
 def test_exported_actor_round_trip_and_suite(tmp_path, maps_dir):
-    from usv_torchrl.agents import make_ddpg_agent
+    from usv_torchrl.agents import build_ddpg_agent
 
     torch.manual_seed(0)
-    actor, _ = make_ddpg_agent(OBS_DIM, Bounded(-1.0, 1.0, shape=(2,)), actor_hidden=(16, 16), critic_hidden=(8,))
+    actor, _ = build_ddpg_agent(OBS_DIM, Bounded(-1.0, 1.0, shape=(2,)), actor_hidden=(16, 16), critic_hidden=(8,))
     path = _export(tmp_path / "actor.pt", "ddpg", actor)
     loaded, state = load_actor(path)
     obs = TensorDict({"observation": torch.randn(32, OBS_DIM)}, batch_size=[32])
@@ -261,10 +259,10 @@ def test_export_actor_output_loads(tmp_path):
     checkpoint_mod = pytest.importorskip("usv_torchrl.training.checkpoint")
     if not hasattr(checkpoint_mod, "export_actor"):
         pytest.skip("no export_actor in usv_torchrl.training.checkpoint")
-    from usv_torchrl.agents import make_ddpg_agent
+    from usv_torchrl.agents import build_ddpg_agent
 
     torch.manual_seed(2)
-    actor, _ = make_ddpg_agent(OBS_DIM, Bounded(-1.0, 1.0, shape=(2,)), actor_hidden=(16, 16), critic_hidden=(8,))
+    actor, _ = build_ddpg_agent(OBS_DIM, Bounded(-1.0, 1.0, shape=(2,)), actor_hidden=(16, 16), critic_hidden=(8,))
     algo = OmegaConf.to_container(OmegaConf.structured(AlgoConfig))
     algo.update(actor_hidden=[16, 16], critic_hidden=[8])
     training = {  # the parts of a training checkpoint the exporter reads
@@ -281,12 +279,13 @@ def test_export_actor_output_loads(tmp_path):
         torch.testing.assert_close(loaded(obs.clone())["action"], actor(obs.clone())["action"], rtol=0, atol=0)
 
 
+@pytest.mark.e2e
 def test_exported_directional_actor_and_bad_format(tmp_path):
-    from usv_torchrl.algorithms.cper_maddpg import DirectionalActor, _make_actor
+    from usv_torchrl.algorithms.cper_maddpg import CPERAlgoConfig, DirectionalActor, build_agent_actor
 
-    algo = {"actor_hidden": [16, 16], "critic_hidden": [8], "activation": "relu"}
+    algo = CPERAlgoConfig(actor_hidden=[16, 16], critic_hidden=[8], activation="relu")
     torch.manual_seed(1)
-    actor = DirectionalActor(_make_actor(OBS_DIM, algo, "cpu"), _make_actor(OBS_DIM, algo, "cpu"))
+    actor = DirectionalActor(build_agent_actor(OBS_DIM, algo, "cpu"), build_agent_actor(OBS_DIM, algo, "cpu"))
     path = _export(tmp_path / "cper.pt", "cper_maddpg", actor)
     loaded, _ = load_actor(path)
     td = TensorDict({"observation": torch.randn(4, OBS_DIM), "direction": torch.tensor([[0], [1], [0], [1]])}, [4])
@@ -308,6 +307,7 @@ def _cli(*args: str) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.e2e
 def test_cli_reference_suite_end_to_end(maps_dir, tmp_path):
     proc = _cli("checkpoint=shortest_path", f"scenario_dir={maps_dir}", f"out_dir={tmp_path}")
     assert proc.returncode == 0, proc.stderr
@@ -321,6 +321,7 @@ def test_cli_reference_suite_end_to_end(maps_dir, tmp_path):
     assert (suite_dir / "contact_sheet.png").stat().st_size > 1000
 
 
+@pytest.mark.e2e
 def test_cli_missing_dir_is_a_clear_error(tmp_path):
     proc = _cli("checkpoint=shortest_path", f"scenario_dir={tmp_path / 'nowhere'}", f"out_dir={tmp_path}")
     assert proc.returncode != 0

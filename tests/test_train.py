@@ -23,22 +23,30 @@ import usv_torchrl.algorithms.ddpg as ddpg_mod
 import usv_torchrl.train as train_mod
 from usv_torchrl.agents import get_noise_module
 from usv_torchrl.envs.rewards import REWARD_TERMS
-from usv_torchrl.evaluate import EVAL_KEYS
+from usv_torchrl.evaluation.greedy import EVAL_KEYS
 from usv_torchrl.training.checkpoint import (
-    load_checkpoint, rng_state, save_checkpoint, seed_everything, set_rng_state,
+    load_checkpoint,
+    rng_state,
+    save_checkpoint,
+    seed_everything,
+    set_rng_state,
 )
 from usv_torchrl.training.factories import (
-    load_config, load_scenario, make_collectors, make_ddpg_agent, make_environment, make_exploration,
+    load_config,
+    load_scenario,
+    make_collectors,
+    make_ddpg_agent,
+    make_environment,
+    make_exploration,
 )
+from usv_torchrl.training.run import collector_state, restore_collector
 
-torch.set_num_threads(1)
+from conftest import TINY_RUN
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = [
-    "env.num_envs=4", "env.steps_per_batch=4", "algo.warmup_frames=64", "algo.batch_size=32",
-    "algo.actor_hidden=[32,32]", "algo.critic_hidden=[32,32]", "episodes=10", "eval.interval_episodes=5",
-    "progress=false", "threads=1", "logger=csv", "env.max_steps=30",
-]
+pytestmark = pytest.mark.e2e  # every test here trains or runs a CLI
+
+TINY = [*TINY_RUN, "episodes=10", "eval.interval_episodes=5", "logger=csv"]
 EPISODE_HEADER = (
     ["episode", "phase", "direction", "return", "steps", "success", "collision"]
     + [f"term_{k}" for k in REWARD_TERMS]
@@ -330,28 +338,23 @@ def test_resume_reproduces_the_next_collector_batch(tmp_path):
         for it in iters:
             next(it)
         noise.step(int(cfg.env.steps_per_batch))
-    # What train.py's checkpoint() saves for the collectors.
+    # What a run's checkpoint saves for the collectors.
     save_checkpoint(tmp_path / "last.pt", {
         "actor": actor.state_dict(), "noise": noise.state_dict(), "rng": rng_state(),
-        "collectors": [
-            {"collector": c.state_dict(), "env": e.get_sim_state(), "carrier": c._carrier.clone()}
-            for c, e in zip(collectors, envs)
-        ],
+        "collectors": [collector_state(c, e) for c, e in zip(collectors, envs)],
     })
     reference = [next(it).clone() for it in iters]
     assert all(bool(r["next", "done"].any(1).all()) for r in reference)  # every boat resets in it
     for c in collectors:
         c.shutdown()
 
-    # Fresh pieces (another seed), restored the way train.py restores them on resume.
+    # Fresh pieces (another seed), restored the way a resumed run restores them.
     state = load_checkpoint(tmp_path / "last.pt")
     envs, actor, noise, collectors = _pieces(cfg, seed=7)
     actor.load_state_dict(state["actor"])
     noise.load_state_dict(state["noise"])
     for env, coll, st in zip(envs, collectors, state["collectors"]):
-        coll.load_state_dict(st["collector"], strict=False)
-        env.set_sim_state(st["env"])
-        coll._carrier = st["carrier"]
+        restore_collector(coll, env, st)
     set_rng_state(state["rng"])
     got = [next(iter(c)).clone() for c in collectors]
     for c in collectors:

@@ -2,7 +2,10 @@
 
 Registered in Hydra's ConfigStore as ``base_config``; ``conf/config.yaml`` extends it, so a typo
 in a key or a wrong type fails at start with Hydra's own message (e.g.
-``Key 'tua' not in 'AlgoConfig'``) instead of somewhere in the middle of a run.
+``Key 'tua' not in 'DDPGAlgoConfig'``) instead of somewhere in the middle of a run. The ``algo``
+node is typed by the family schema its preset extends: the schemas live beside their learners in
+``usv_torchrl/algorithms/`` (the base and the preset rule: ``usv_torchrl.algorithms.base.AlgoConfig``)
+and :func:`register_configs` stores them in the ``algo`` group.
 """
 
 from __future__ import annotations
@@ -11,132 +14,23 @@ from dataclasses import dataclass, field
 from typing import Any, Optional
 
 from hydra.core.config_store import ConfigStore
-from omegaconf import MISSING
+from omegaconf import MISSING, OmegaConf
 
+from usv_torchrl.algorithms import algorithm_schemas
+from usv_torchrl.algorithms.base import AlgoConfig
 from usv_torchrl.envs.usv_env import USVEnvConfig
-
-
-@dataclass
-class NoiseConfig:
-    """Exploration noise (paper Eq. 12): variance ``max(scale^2 d / (d + t), floor^2)`` at step t."""
-
-    schedule: str = "inverse_step"  # inverse_step | constant | ou
-    scale: float = 0.5
-    floor: float = 0.1
-    decay_steps: float = 2000.0  # t counts vectorized env steps (one per boat-batch step)
-    ou_theta: float = 0.15
-    ou_sigma: float = 0.2
-
-
-@dataclass
-class PERConfig:
-    """Prioritized replay (paper Eq. 10-11). ``alpha = 0`` is uniform replay."""
-
-    alpha: float = 0.6
-    beta: float = 0.4
-    beta_end: float = 1.0  # beta is annealed linearly to this over the run
-    eps: float = 1e-6
-
-
-@dataclass
-class DQNConfig:
-    """``algo.family: dqn``: the continuous action discretized to a steering x throttle grid."""
-
-    steering_levels: int = 5  # evenly spaced in [-1, 1]
-    throttle_levels: int = 3  # evenly spaced in [-1, 1]
-    eps_init: float = 1.0
-    eps_end: float = 0.05
-    eps_decay_steps: int = 3000  # vectorized env steps (annealed linearly)
-    double_dqn: bool = True
-    lr: float = 1e-3
-
-
-@dataclass
-class CPERConfig:
-    """``algo.family: cper_maddpg``: combined prioritized replay of the reconstructed CPER-MADDPG."""
-
-    td_weight: float = 1.0  # weight of |TD error| in the priority
-    reward_weight: float = 0.5  # weight of |reward| in the priority
-    recency_weight: float = 0.5  # weight of the recency term in the priority
-    recent_fraction: float = 0.25  # share of each batch taken from the newest transitions
-
-
-@dataclass
-class TD3Config:
-    """``algo.family: td3``: TorchRL's TD3Loss (twin critics, target smoothing, delayed actor)."""
-
-    policy_noise: float = 0.2  # std of the noise on the target action
-    noise_clip: float = 0.5
-    policy_delay: int = 2  # critic steps per actor step (and target update)
-
-
-@dataclass
-class ImitationConfig:
-    """DDPG/TD3 with a demonstrator (the generalist): the planner + tracker of
-    ``usv_torchrl.planning.path_follower`` labels every state the boats visit with its action
-    (DAgger-style labels), and the actor loss adds a behaviour-cloning term (TD3+BC-style:
-    ``rl_weight * (-Q / mean|Q|) + bc_weight * |pi(s) - a_expert|^2``). Training maps only: the
-    actor itself sees nothing but its observation, so it plans alone on maps it never saw.
-    """
-
-    enabled: bool = False
-    demo_frames: int = 0  # demonstrator transitions put into the buffer before training
-    demo_noise: float = 0.3  # std of the Gaussian noise on the executed demo actions (labels stay clean)
-    pretrain_updates: int = 0  # updates on the demonstrations (BC + critic TD) before training
-    bc_weight: float = 1.0
-    rl_weight: float = 1.0  # 0: pure behaviour cloning (DAgger)
-    margin: float = 0.4  # obstacles grown by this for the demonstrator's plans (m)
-    lookahead: float = 1.5  # pure-pursuit lookahead (m)
-
-
-@dataclass
-class ResidualConfig:
-    """The actor as the potential-field controller plus a learned correction (``agents/residual.py``)."""
-
-    enabled: bool = False
-    scale: float = 1.0  # the correction is scale * tanh(MLP): 1.0 can undo any prior action
-    # > 0: actor loss -Q / mean|Q| + penalty * mean(tanh(MLP)^2): stay near the controller
-    # unless the critic says otherwise (the TD3+BC form, with the controller as the reference).
-    penalty: float = 0.0
-    # gains of the potential field (``PotentialFieldPolicy`` keyword arguments); empty: its defaults
-    prior_gains: dict[str, float] = field(default_factory=dict)
-
-
-@dataclass
-class AlgoConfig:
-    name: str = "improved_ddpg"
-    label: str = "Improved DDPG"
-    family: str = "ddpg"  # ddpg | td3 | dqn | cper_maddpg: which learner (usv_torchrl/algorithms/)
-    collectors: int = 2  # 2: bidirectional search (start->goal and goal->start); 1: start only
-    actor_hidden: list[int] = field(default_factory=lambda: [128, 128])
-    critic_hidden: list[int] = field(default_factory=lambda: [128, 128])
-    activation: str = "relu"
-    actor_lr: float = 1e-4
-    critic_lr: float = 1e-3
-    weight_decay: float = 0.0
-    gamma: float = 0.99
-    tau: float = 0.005
-    batch_size: int = 256
-    buffer_size: int = 200_000
-    warmup_frames: int = 2_000  # random-policy frames before the first update
-    updates_per_frame: float = 1.0  # gradient updates per collected frame (UTD ratio)
-    max_grad_norm: Optional[float] = None
-    actor_start_updates: int = 0  # critic-only updates first (the actor waits for a useful critic)
-    noise: NoiseConfig = field(default_factory=NoiseConfig)
-    per: PERConfig = field(default_factory=PERConfig)
-    dqn: DQNConfig = field(default_factory=DQNConfig)
-    cper: CPERConfig = field(default_factory=CPERConfig)
-    td3: TD3Config = field(default_factory=TD3Config)
-    imitation: ImitationConfig = field(default_factory=ImitationConfig)
-    residual: ResidualConfig = field(default_factory=ResidualConfig)
+from usv_torchrl.errors import ConfigError
 
 
 @dataclass
 class EnvConfig(USVEnvConfig):
     """Every option of ``USVEnv`` (``usv_torchrl.envs.USVEnvConfig``), plus the batch layout.
 
-    ``direction`` is set per collector and ``shaping_gamma`` from ``algo.gamma`` by
-    ``make_environment``. Training defaults that differ from the simulator's are set here.
+    Nothing here is overwritten later. The search direction is no key: it is per collector, the
+    ``direction`` argument of ``make_environment`` (``algo.collectors`` says how many). The reward's
+    ``shaping_gamma`` is ``${algo.gamma}`` in ``conf/config.yaml`` (the shaping discounts as the
+    learner does), so ``env_options(cfg.env)`` carries it, and ``env.shaping_gamma=...`` sets it.
+    Training defaults that differ from the simulator's are set here.
     """
 
     num_envs: int = 16  # boats per collector
@@ -176,7 +70,7 @@ class CheckpointConfig:
 class TrainConfig:
     scenario: Any = MISSING  # a scenario mapping (conf/scenario/*.yaml)
     scenario_file: Optional[str] = None  # any user scenario file; overrides `scenario`
-    algo: AlgoConfig = field(default_factory=AlgoConfig)
+    algo: AlgoConfig = field(default_factory=AlgoConfig)  # typed by its preset's family schema
     env: EnvConfig = field(default_factory=EnvConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
     checkpoint: CheckpointConfig = field(default_factory=CheckpointConfig)
@@ -189,6 +83,7 @@ class TrainConfig:
     progress: bool = True  # progress bar (off automatically when CI=true)
     threads: Optional[int] = None  # torch threads (default: torch's choice)
     resume: Optional[str] = None  # a run directory or checkpoint to continue
+    trust_checkpoint: bool = False  # resume= may load a file that runs code (README "Sharing models safely")
     run_dir: Optional[str] = None  # default: Hydra's output directory
 
 
@@ -217,20 +112,33 @@ class EvaluateConfig:
     max_steps: Optional[int] = None
     device: str = "cpu"
     out_dir: Optional[str] = None  # default: Hydra's output directory
+    trust_checkpoint: bool = False  # checkpoint= may load a file that runs code (README "Sharing models safely")
 
 
 def register_configs() -> None:
+    """Store the schemas in Hydra's ConfigStore: ``base_config``, ``base_evaluate`` and, in the ``algo``
+    group, one schema per learner family (``ddpg_config``, ...), which the ``conf/algo`` presets extend."""
     cs = ConfigStore.instance()
     cs.store(name="base_config", node=TrainConfig)
     cs.store(name="base_evaluate", node=EvaluateConfig)
+    for name, schema in algorithm_schemas().items():
+        cs.store(group="algo", name=name, node=schema)
 
 
+#: Keys of ``env`` that are not ``USVEnv`` options: a collector's batch layout.
 ENV_RUNTIME_KEYS = ("num_envs", "steps_per_batch")
 
 
 def env_options(env_cfg) -> dict:
-    """The ``USVEnv`` keyword options from an ``EnvConfig`` (or its DictConfig)."""
-    from omegaconf import OmegaConf
+    """The ``USVEnv`` keyword options from an ``EnvConfig`` (or its DictConfig, or a saved dict).
 
+    ``env.direction`` is refused here too: the schema rejects ``env.direction=...``, but Hydra's
+    ``+env.direction=...`` adds keys past it, and the value would be replaced per collector.
+    """
     d = OmegaConf.to_container(env_cfg, resolve=True) if not isinstance(env_cfg, dict) else dict(env_cfg)
+    if "direction" in d:
+        raise ConfigError(
+            f"env.direction={d['direction']} is not an option: every collector sets its own search direction "
+            "(algo.collectors=1: start -> goal; 2: also goal -> start)"
+        )
     return {k: v for k, v in d.items() if k not in ENV_RUNTIME_KEYS}

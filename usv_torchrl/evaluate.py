@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import sys
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -35,14 +34,23 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from usv_torchrl.config import EvalConfig, register_configs
+from usv_torchrl.algorithms import algorithm_class
+from usv_torchrl.cli import exit_on_user_error, run_hydra
+from usv_torchrl.config import EvalConfig, env_options, register_configs
+from usv_torchrl.controllers.path_follower import PathFollowerPolicy
+from usv_torchrl.controllers.potential_field import ROUTE_GUIDED_GAINS, PotentialFieldPolicy
+from usv_torchrl.errors import CheckpointError, ConfigError
+from usv_torchrl.evaluation.greedy import greedy_evaluation
+from usv_torchrl.evaluation.suite import (
+    generated_suite,
+    load_scenario_dir,
+    make_suite_env,
+    reference_suite,
+    suite_evaluation,
+)
 from usv_torchrl.scenario import Scenario
-from usv_torchrl.training.checkpoint import load_checkpoint, resolve_checkpoint
-from usv_torchrl.training.factories import CONF_DIR
-
-#: Keys every evaluation JSON has (scripts outside this repo rely on them).
-EVAL_KEYS = ("success", "path_length", "reference_length", "path_ratio", "min_clearance",
-             "max_heading_change_deg", "mode")
+from usv_torchrl.training.checkpoint import load_checkpoint, resolve_checkpoint, trusting_checkpoints
+from usv_torchrl.training.factories import CONF_DIR, load_config
 
 #: ``format`` of an exported actor file: a training checkpoint minus optimizer, buffer and
 #: collector state, with the actor's weights under ``"actor"``.
@@ -66,23 +74,13 @@ def _exported_as_checkpoint(state: dict[str, Any], source: str) -> dict[str, Any
     """An exported actor file in the layout of a training checkpoint (actor under ``algorithm``)."""
     fmt = state["format"]
     if fmt != EXPORTED_ACTOR_FORMAT:
-        raise ValueError(f"{source}: unsupported actor file format {fmt!r} (this version reads "
-                         f"{EXPORTED_ACTOR_FORMAT!r})")
+        raise CheckpointError(f"{source}: unsupported actor file format {fmt!r} (this version reads "
+                              f"{EXPORTED_ACTOR_FORMAT!r})")
     missing = [k for k in _EXPORTED_KEYS if k not in state]
     if missing or "algo" not in state["config"]:
-        raise ValueError(f"{source}: actor file ({fmt}) lacks {missing or ['config.algo']}")
-    weights = state["actor"]
+        raise CheckpointError(f"{source}: actor file ({fmt}) lacks {missing or ['config.algo']}")
     family = state["config"]["algo"].get("family", "ddpg")
-    if family == "cper_maddpg" and "actor_forward" not in weights:
-        # A DirectionalActor's state dict: split it into the two agents' actors.
-        algorithm = {}
-        for agent in ("forward", "backward"):
-            prefix = f"{agent}_actor."
-            algorithm[f"actor_{agent}"] = {k[len(prefix):]: v for k, v in weights.items() if k.startswith(prefix)}
-    elif family == "cper_maddpg":
-        algorithm = dict(weights)
-    else:
-        algorithm = {"actor": weights}
+    algorithm = algorithm_class(family).algorithm_state_from_actor(state["actor"])
     return {**state, "algorithm": algorithm}
 
 
@@ -92,11 +90,12 @@ def load_actor(checkpoint: str | Path, device: str = "cpu"):
     ``checkpoint`` is a training checkpoint, a run directory, or an exported actor file
     (``EXPORTED_ACTOR_FORMAT``; returned in the layout of a training checkpoint).
     """
-    from usv_torchrl.algorithms import algorithm_class
-
-    state = load_checkpoint(checkpoint)
+    state = load_checkpoint(checkpoint)  # safe unless trusting_checkpoints(); header checked
+    source = str(resolve_checkpoint(checkpoint))
     if "format" in state:
-        state = _exported_as_checkpoint(state, str(resolve_checkpoint(checkpoint)))
+        state = _exported_as_checkpoint(state, source)
+    elif "algorithm" not in state or "algo" not in (state.get("config") or {}):
+        raise CheckpointError(f"{source}: holds no actor (neither a training checkpoint nor an actor file)")
     family = state["config"]["algo"].get("family", "ddpg")
     actor = algorithm_class(family).eval_actor_from_state(state, device)
     actor.eval()
@@ -112,13 +111,11 @@ def evaluate_checkpoint(
     device: str = "cpu",
 ) -> dict[str, Any]:
     """Evaluate ``checkpoint`` on ``scenario`` (default: its training scenario); write files if ``out_dir``."""
-    from usv_torchrl.evaluation.greedy import greedy_evaluation
-
     actor, state = load_actor(checkpoint, device)
     if scenario is None:
         if state.get("scenario") is None:  # an exported actor file may carry no map
-            raise ValueError(f"{checkpoint} holds no training scenario: give scenario_file=, "
-                             "scenario_dir= or suite.n_maps=")
+            raise ConfigError(f"{checkpoint} holds no training scenario: give scenario_file=, "
+                              "scenario_dir= or suite.n_maps=")
         scenario = Scenario.from_dict(state["scenario"], source=f"{checkpoint} (training scenario)")
     options = dict(state["env_options"])
     default_radius = state["config"].get("eval", {}).get("meet_radius", EvalConfig.meet_radius)
@@ -126,13 +123,11 @@ def evaluate_checkpoint(
     result = greedy_evaluation(actor, scenario, options, radius, max_steps, device)
     metrics = dict(result.metrics, checkpoint=str(checkpoint), algo=state["config"]["algo"]["name"])
     if out_dir is not None:
-        from usv_torchrl.plotting import plot_path_on_map
+        from usv_torchrl.plotting.run_figures import path_figure  # lazy: matplotlib
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
-        paths = {"forward boat": result.forward, "backward boat": result.backward}
-        paths[f"planned ({metrics['mode']})"] = result.path.points  # last: drawn on top
-        metrics["figure"] = str(plot_path_on_map(scenario, paths, out / "path.png", title=scenario.name))
+        metrics["figure"] = str(path_figure(scenario, result, out / "path.png"))
         (out / "eval.json").write_text(json.dumps(metrics, indent=2))
     return metrics
 
@@ -144,9 +139,6 @@ def evaluate_checkpoint(
 
 def default_env_options(k_nearest: int | None = None) -> dict[str, Any]:
     """The training defaults' ``USVEnv`` options (for planners that have no checkpoint)."""
-    from usv_torchrl.config import env_options
-    from usv_torchrl.training.factories import load_config
-
     options = env_options(load_config().env)
     options["k_nearest"] = APF_K_NEAREST if k_nearest is None else int(k_nearest)
     return options
@@ -163,8 +155,6 @@ def suite_scenarios(
     (or mapping) with ``n_maps``, ``seed`` and the generator arguments. Asking for both, or
     for a suite together with ``scenario_file``, is a ``ValueError``.
     """
-    from usv_torchrl.evaluation.suite import generated_suite, load_scenario_dir
-
     if OmegaConf.is_config(suite):
         suite = OmegaConf.to_container(suite, resolve=True)
     elif dataclasses.is_dataclass(suite):
@@ -188,14 +178,10 @@ def suite_scenarios(
 
 def _suite_policy(checkpoint: str, scenarios: Sequence[Scenario], max_steps, device, k_nearest):
     """``(policy, env, policy_name)`` for a learned actor or ``apf``, the env built for the suite."""
-    from usv_torchrl.evaluation.suite import make_suite_env
-
     if checkpoint in POTENTIAL_FIELD_BUILTINS:
         # apf: the field on the plain observation (sees what a local actor sees); apf_route: on the
         # route-guided one (the goal features point along the planned route), with the gains
         # tuned for it: the prior of the route-guided generalist.
-        from usv_torchrl.planning.potential_field import ROUTE_GUIDED_GAINS, PotentialFieldPolicy
-
         options, gains = default_env_options(k_nearest), {}
         if checkpoint == "apf_route":
             options, gains = dict(options, guidance="route"), ROUTE_GUIDED_GAINS
@@ -203,8 +189,6 @@ def _suite_policy(checkpoint: str, scenarios: Sequence[Scenario], max_steps, dev
         return PotentialFieldPolicy.from_env(env, **gains), env, checkpoint
     if checkpoint == "path_follower":
         # The classical stack: the shortest path on the grown map, tracked by pure pursuit (it knows the map).
-        from usv_torchrl.planning.path_follower import PathFollowerPolicy
-
         env = make_suite_env(scenarios, default_env_options(k_nearest), max_steps, device)
         return PathFollowerPolicy.from_env(env), env, "path_follower"
     if k_nearest is not None:
@@ -213,7 +197,7 @@ def _suite_policy(checkpoint: str, scenarios: Sequence[Scenario], max_steps, dev
     env = make_suite_env(scenarios, dict(state["env_options"]), max_steps, device)
     dim = int(state["observation_dim"])
     if dim != env.observation_dim:
-        raise ValueError(
+        raise CheckpointError(
             f"{checkpoint}: the actor expects observations of size {dim} but its env options give "
             f"{env.observation_dim} on these maps (k_nearest={env.config.k_nearest}); an actor trained "
             "with k_nearest='all' only fits maps with its training map's obstacle count"
@@ -246,8 +230,6 @@ def evaluate_suite(
     ``checkpoint`` and the maps' ``source``. With ``out_dir``, writes ``SUITE_FILES`` under
     ``<out_dir>/suite/`` (the aggregate then lists them under ``files``).
     """
-    from usv_torchrl.evaluation.suite import reference_suite, suite_evaluation
-
     scenarios = list(scenarios)
     name = str(checkpoint)
     if name == "shortest_path":
@@ -259,7 +241,7 @@ def evaluate_suite(
         result = suite_evaluation(policy, scenarios, {}, device=device, policy_name=policy_name, env=env)
     result.aggregate.update(checkpoint=name, source=source)
     if out_dir is not None:
-        from usv_torchrl.plotting import plot_contact_sheet
+        from usv_torchrl.plotting import plot_contact_sheet  # lazy: matplotlib
 
         out = Path(out_dir) / "suite"
         out.mkdir(parents=True, exist_ok=True)
@@ -287,34 +269,44 @@ def _suite_source(cfg) -> str:
 register_configs()
 
 
+#: How the entry point names itself in its one-line errors.
+PROG = "usv_torchrl.evaluate"
+
+
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="evaluate")
 def _hydra_main(cfg: DictConfig) -> None:
-    out_dir = cfg.out_dir or HydraConfig.get().runtime.output_dir
-    try:
-        if cfg.k_nearest is not None and cfg.checkpoint not in POTENTIAL_FIELD_BUILTINS:
-            raise ValueError(_K_NEAREST_ERROR)
-        scenarios = suite_scenarios(cfg.scenario_file, cfg.scenario_dir, cfg.suite)
-        if scenarios is None and cfg.checkpoint in BUILTIN_POLICIES:
-            if not cfg.scenario_file:
-                raise ValueError(f"checkpoint={cfg.checkpoint} has no training map: give scenario_dir=, "
-                                 "suite.n_maps= or scenario_file=")
-            scenarios = [Scenario.from_yaml(cfg.scenario_file)]
-    except (ValueError, FileNotFoundError) as err:
-        # A configuration mistake: the message says it all, a traceback would only bury it.
-        sys.exit(f"usv_torchrl.evaluate: error: {err}")
-    if scenarios is not None:
-        result = evaluate_suite(cfg.checkpoint, scenarios, out_dir, cfg.max_steps, cfg.device,
-                                cfg.k_nearest, source=_suite_source(cfg))
-        print(json.dumps(result.aggregate))
-        return
-    scenario = Scenario.from_yaml(cfg.scenario_file) if cfg.scenario_file else None
-    metrics = evaluate_checkpoint(cfg.checkpoint, scenario, out_dir, cfg.meet_radius, cfg.max_steps, cfg.device)
-    print(json.dumps(metrics))
+    # User errors (bad options, missing or unsafe files) end here as one line on stderr, status 1.
+    with exit_on_user_error(PROG), trusting_checkpoints(bool(cfg.trust_checkpoint)):
+        if OmegaConf.is_missing(cfg, "checkpoint"):
+            raise ConfigError("checkpoint= is required: a checkpoint, a run directory, an actor file, a shipped "
+                              "model's name (generalist) or one of " + ", ".join(BUILTIN_POLICIES))
+        out_dir = cfg.out_dir or HydraConfig.get().runtime.output_dir
+        try:
+            if cfg.k_nearest is not None and cfg.checkpoint not in POTENTIAL_FIELD_BUILTINS:
+                raise ValueError(_K_NEAREST_ERROR)
+            scenarios = suite_scenarios(cfg.scenario_file, cfg.scenario_dir, cfg.suite)
+            if scenarios is None and cfg.checkpoint in BUILTIN_POLICIES:
+                if not cfg.scenario_file:
+                    raise ValueError(f"checkpoint={cfg.checkpoint} has no training map: give scenario_dir=, "
+                                     "suite.n_maps= or scenario_file=")
+                scenarios = [Scenario.from_yaml(cfg.scenario_file)]
+        except (ValueError, FileNotFoundError) as err:
+            # Only option checks and map loading run above: their errors are the user's.
+            raise ConfigError(str(err)) from err
+        if scenarios is not None:
+            result = evaluate_suite(cfg.checkpoint, scenarios, out_dir, cfg.max_steps, cfg.device,
+                                    cfg.k_nearest, source=_suite_source(cfg))
+            print(json.dumps(result.aggregate))
+            return
+        scenario = Scenario.from_yaml(cfg.scenario_file) if cfg.scenario_file else None
+        metrics = evaluate_checkpoint(cfg.checkpoint, scenario, out_dir, cfg.meet_radius, cfg.max_steps,
+                                      cfg.device)
+        print(json.dumps(metrics))
 
 
 def main() -> None:
     torch.set_grad_enabled(False)
-    _hydra_main()
+    run_hydra(_hydra_main, PROG)  # a command line Hydra cannot compose: one line too, status 2
 
 
 if __name__ == "__main__":

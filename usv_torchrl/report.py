@@ -32,7 +32,7 @@ how many seeds it is over (``_n`` columns in the CSV, ``(k/n)`` in the markdown)
 from __future__ import annotations
 
 import argparse
-import csv
+import contextlib
 import json
 import math
 import re
@@ -41,6 +41,11 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
+
+from usv_torchrl.cli import exit_on_user_error
+from usv_torchrl.errors import UserError
+from usv_torchrl.scenario import Scenario
+from usv_torchrl.training.run_log import EPISODES_FILE, read_rows, write_rows
 
 #: (column key, markdown header, getter path in eval.json, digits)
 METRICS: tuple[tuple[str, str, tuple[str, ...], int], ...] = (
@@ -98,7 +103,7 @@ def find_run_dirs(root: Path) -> tuple[list[Path], list[Path]]:
     for d in candidates:
         if ".hydra" in d.relative_to(root).parts or d.name == ".hydra":
             continue
-        has_cfg, has_ep = (d / "config.yaml").is_file(), (d / "episodes.csv").is_file()
+        has_cfg, has_ep = (d / "config.yaml").is_file(), (d / EPISODES_FILE).is_file()
         if has_cfg and has_ep:
             runs.append(d)
         elif has_cfg or (d / ".hydra").is_dir():
@@ -244,8 +249,7 @@ def _slug(name: str) -> str:
 
 
 def _train_returns(run: Run) -> np.ndarray:
-    with (run.path / "episodes.csv").open(newline="") as f:
-        rows = list(csv.DictReader(f))
+    rows = read_rows(run.path / EPISODES_FILE)
     out = []
     for r in rows:
         if str(r.get("phase", "train")).lower() != "train":
@@ -267,9 +271,8 @@ def replan(run: Run):
         return None, f"no checkpoint ({ckpt.relative_to(run.path)})"
     import torch
 
-    from usv_torchrl.evaluate import load_actor
-    from usv_torchrl.evaluation.greedy import greedy_evaluation
-    from usv_torchrl.scenario import Scenario
+    from usv_torchrl.evaluate import load_actor  # lazy: torch, only the path figures roll an actor out
+    from usv_torchrl.evaluation.greedy import greedy_evaluation  # lazy: torch, as above
 
     with torch.no_grad():
         actor, state = load_actor(ckpt)
@@ -281,7 +284,7 @@ def replan(run: Run):
 
 
 def write_figures(groups: Sequence[Group], fig_dir: Path, notes: list[str]) -> dict[str, str]:
-    from usv_torchrl.plotting import plot_path_on_map, plot_return_curves
+    from usv_torchrl.plotting import plot_path_on_map, plot_return_curves  # lazy: matplotlib
 
     figures: dict[str, str] = {}
     scenarios: dict[str, list[Group]] = {}
@@ -346,7 +349,8 @@ def _write_markdown(path: Path, dirs, rows, missing: list[Run], figures, notes, 
     head = ["algorithm", "scenario", "seeds"] + [h for _, h, _, _ in METRICS]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for row in rows:
-        cells = [row["algo"], row["scenario"], str(row["seeds"]) + (f" (+{row['failed']} failed)" if row["failed"] else "")]
+        failed = f" (+{row['failed']} failed)" if row["failed"] else ""
+        cells = [row["algo"], row["scenario"], str(row["seeds"]) + failed]
         cells += [_fmt(row, k, d) for k, _, _, d in METRICS]
         lines.append("| " + " | ".join(cells) + " |")
     if not rows:
@@ -355,7 +359,8 @@ def _write_markdown(path: Path, dirs, rows, missing: list[Run], figures, notes, 
     if missing:
         lines += ["| run directory | algorithm | scenario | seed | problem |", "|---|---|---|---|---|"]
         for r in missing:
-            lines.append(f"| `{r.path}` | {r.algo} | {r.scenario} | {r.seed if r.seed is not None else '?'} | {r.problem} |")
+            seed = r.seed if r.seed is not None else "?"
+            lines.append(f"| `{r.path}` | {r.algo} | {r.scenario} | {seed} | {r.problem} |")
     else:
         lines.append("None: every run directory has a readable `eval.json`.")
     lines += ["", "## Figures", ""]
@@ -386,32 +391,44 @@ def build_report(dirs: list[Path], out_dir: Path) -> dict:
     figures = write_figures(groups, out_dir / "figures", notes)
 
     csv_path = out_dir / "report.csv"
-    with csv_path.open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=CSV_FIELDS)
-        w.writeheader()
-        w.writerows({k: ("" if v is None else v) for k, v in row.items()} for row in rows)
+    write_rows(csv_path, CSV_FIELDS, rows)  # None is written as an empty cell
     missing_rows = [{"path": str(r.path), "algo": r.algo, "scenario": r.scenario, "seed": r.seed,
                      "problem": r.problem} for r in missing]
-    with (out_dir / "missing_runs.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=["path", "algo", "scenario", "seed", "problem"])
-        w.writeheader()
-        w.writerows(missing_rows)
+    write_rows(out_dir / "missing_runs.csv", ["path", "algo", "scenario", "seed", "problem"], missing_rows)
     md_path = out_dir / "report.md"
     _write_markdown(md_path, dirs, rows, missing, figures, notes, out_dir)
     return {"rows": rows, "missing": missing_rows, "figures": figures, "notes": notes,
             "report_md": str(md_path), "report_csv": str(csv_path)}
 
 
+#: How the entry point names itself (argparse and its one-line errors).
+PROG = "usv-report"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="usv-report", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
     parser.add_argument("dirs", nargs="+", type=Path, help="multirun (or run) directories to walk")
     parser.add_argument("-o", "--out", type=Path, default=None, help="output directory (default: the first DIR)")
+    parser.add_argument("--trust-checkpoint", action="store_true",
+                        help="re-plan from checkpoints the safe loader refuses (older releases' runs); "
+                             "their pickle can run any code, so only for runs you trust")
     args = parser.parse_args(argv)
-    for d in args.dirs:
-        if not d.is_dir():
-            parser.error(f"not a directory: {d}")
-    out = args.out or args.dirs[0]
-    result = build_report(args.dirs, out)
+    trust = contextlib.nullcontext()
+    if args.trust_checkpoint:
+        from usv_torchrl.training.checkpoint import trusting_checkpoints  # lazy: torch, for re-planning only
+
+        trust = trusting_checkpoints(True)
+    with exit_on_user_error(PROG), trust:
+        for d in args.dirs:
+            if not d.is_dir():
+                raise UserError(f"{d}: {'not a directory' if d.exists() else 'no such directory'}")
+        out = args.out or args.dirs[0]
+        try:
+            result = build_report(args.dirs, out)
+        except OSError as err:
+            if err.filename is None:  # not about a file of the user's: a bug, keep its traceback
+                raise
+            raise UserError(f"{err.filename}: {err.strerror or err}") from err
     n_ok = sum(r["seeds"] for r in result["rows"])
     print(f"{len(result['rows'])} groups, {n_ok} runs, {len(result['missing'])} missing or failed; "
           f"wrote {result['report_md']} and {result['report_csv']}")

@@ -3,6 +3,12 @@
 # obstacle in the observation (no region restriction), uniform replay, one collector from the
 # start, constant Gaussian exploration. Networks and optimizer settings are improved_ddpg's
 # (the schema defaults), so the comparison is fair.
+# Global package: the baseline's definition includes its reward and observation, so
+# algo=ddpg sets those two env keys as well (the one exception to the preset rule, see AlgoConfig
+# in usv_torchrl/config.py).
+defaults:
+  - ddpg_config@algo
+  - _self_
 algo:
   name: ddpg
   label: DDPG (original)
@@ -13,7 +19,6 @@ algo:
   per:
     alpha: 0.0
     beta: 1.0
-    beta_end: 1.0
 env:
   reward: sparse
   k_nearest: null

@@ -10,15 +10,15 @@
 # region restriction), uniform replay (alpha = 0, as in the DQN the paper compares against) and one
 # collector from the start. Network widths (algo.critic_hidden for the Q network), gamma, tau and
 # batch size are the schema defaults shared with the DDPG presets, so the comparison is fair.
+# Global package, as conf/algo/ddpg.yaml: algo=dqn sets the baseline's reward and observation too.
+defaults:
+  - dqn_config@algo
+  - _self_
 algo:
-  name: dqn
-  label: DQN
-  family: dqn
   collectors: 1
   per:
     alpha: 0.0
     beta: 1.0
-    beta_end: 1.0
 env:
   reward: sparse
   k_nearest: null

@@ -1,18 +1,16 @@
 # @package _global_
-# The route-guided generalist (issue 5): algo=generalist on scenario=random (a pool of 2000
-# generated 20x20 maps with 20-40 mixed obstacles, a new map per boat at every reset), with the
-# goal features of the observation pointing 1.5 m along each map's planned route
+# The route-guided generalist (RESULTS.md "Beyond the paper"): the local-only generalist
+# (+experiment=generalist_local: algo=generalist on scenario=random, its env and run length),
+# with the goal features of the observation pointing 1.5 m along each map's planned route
 # (env.guidance=route: usv_torchrl/planning/route.py) instead of straight at the goal. The global
 # plan resolves what a local view cannot (which side of an obstacle leads on); the residual actor
 # (potential field toward the route point + learned correction) does the control under the
 # boat's limits. Prior gains tuned on 400 maps of seed 7 (not the evaluation seed), see
-# docs/baselines.md. Run: python -m usv_torchrl.train +experiment=generalist (README "Beyond the paper")
+# docs/baselines.md. Run: python -m usv_torchrl.train +experiment=generalist
 defaults:
-  - override /scenario: random
-  - override /algo: generalist
+  - generalist_local
+  - _self_
 
-episodes: 1000000  # the frame budget ends the run
-frames: 400000
 env:
   guidance: route
   guidance_lookahead: 1.5
@@ -24,11 +22,6 @@ algo:
     prior_gains:
       repulsive_gain: 0.2
       influence_distance: 1.0
-eval:
-  interval_episodes: 1000
-  suite_maps: 50
-checkpoint:
-  interval_episodes: 1000
 hydra:
   run:
     dir: outputs/generalist/${now:%Y-%m-%d_%H-%M-%S}_s${seed}

@@ -33,6 +33,7 @@ from torchrl.data import TensorSpec
 from torchrl.modules import AdditiveGaussianModule, OrnsteinUhlenbeckProcessModule
 
 from usv_torchrl.agents.networks import unbatched_action_spec
+from usv_torchrl.errors import ConfigError
 
 __all__ = [
     "NOISE_SCHEDULES",
@@ -41,7 +42,7 @@ __all__ = [
     "OUNoise",
     "ScheduledGaussianNoise",
     "get_noise_module",
-    "make_exploration_policy",
+    "build_exploration_policy",
 ]
 
 NOISE_SCHEDULES = ("inverse_step", "constant", "ou")
@@ -161,7 +162,8 @@ class ConstantGaussianNoise(ScheduledGaussianNoise):
     ) -> None:
         _check_noise_args(scale, 0.0, 1.0)
         self.scale = float(scale)
-        super().__init__(spec, sigma_max=self.scale, sigma_min=self.scale, action_key=action_key, device=device)
+        super().__init__(spec, sigma_max=self.scale, sigma_min=self.scale, action_key=action_key,
+                         device=device)
 
     def sigma_at(self, t: float) -> float:
         return self.scale
@@ -197,7 +199,7 @@ class OUNoise(OrnsteinUhlenbeckProcessModule):
     ) -> None:
         _check_noise_args(scale, 0.0, 1.0)
         if theta < 0 or sigma < 0:
-            raise ValueError(f"algo.noise: ou_theta and ou_sigma must be >= 0, got {theta}, {sigma}")
+            raise ConfigError(f"algo.noise: ou_theta and ou_sigma must be >= 0, got {theta}, {sigma}")
         super().__init__(
             spec=unbatched_action_spec(spec),
             eps_init=float(scale),
@@ -220,14 +222,14 @@ class OUNoise(OrnsteinUhlenbeckProcessModule):
 
 def _check_noise_args(scale: float, floor: float, decay_steps: float) -> None:
     if not scale >= 0:
-        raise ValueError(f"algo.noise.scale must be >= 0, got {scale}")
+        raise ConfigError(f"algo.noise.scale must be >= 0, got {scale}")
     if not floor >= 0:
-        raise ValueError(f"algo.noise.floor must be >= 0, got {floor}")
+        raise ConfigError(f"algo.noise.floor must be >= 0, got {floor}")
     if not decay_steps > 0:
-        raise ValueError(f"algo.noise.decay_steps must be > 0, got {decay_steps}")
+        raise ConfigError(f"algo.noise.decay_steps must be > 0, got {decay_steps}")
 
 
-def make_exploration_policy(
+def build_exploration_policy(
     actor: TensorDictModuleBase,
     action_spec: TensorSpec,
     schedule: str,
@@ -263,14 +265,15 @@ def make_exploration_policy(
     elif schedule == "ou":
         noise = OUNoise(action_spec, scale, theta=ou_theta, sigma=ou_sigma, device=device)
     else:
-        raise ValueError(
-            f"algo.noise.schedule: unknown noise schedule {schedule!r}; expected one of {list(NOISE_SCHEDULES)}"
+        raise ConfigError(
+            f"algo.noise.schedule: unknown noise schedule {schedule!r}; "
+            f"expected one of {list(NOISE_SCHEDULES)}"
         )
     return TensorDictSequential(actor, noise)
 
 
 def get_noise_module(policy: TensorDictSequential) -> TensorDictModuleBase:
-    """Return the noise module of a policy built by :func:`make_exploration_policy`."""
+    """Return the noise module of a policy built by :func:`build_exploration_policy`."""
     return policy.module[-1]
 
 

@@ -22,7 +22,12 @@ from torch import nn
 from torchrl.data import TensorSpec
 from torchrl.modules import MLP, TanhModule, ValueOperator
 
-__all__ = ["ACTIVATIONS", "get_activation", "make_ddpg_agent", "unbatched_action_spec"]
+from usv_torchrl.errors import ConfigError
+
+__all__ = [
+    "ACTIVATIONS", "FINAL_LAYER_INIT", "build_ddpg_agent", "build_mlp", "get_activation",
+    "unbatched_action_spec",
+]
 
 #: Activation names accepted by ``algo.activation``.
 ACTIVATIONS: dict[str, type[nn.Module]] = {
@@ -43,7 +48,7 @@ def get_activation(name: str) -> type[nn.Module]:
     try:
         return ACTIVATIONS[str(name).lower()]
     except KeyError:
-        raise ValueError(
+        raise ConfigError(
             f"algo.activation: unknown activation {name!r}; "
             f"expected one of {sorted(ACTIVATIONS)}"
         ) from None
@@ -62,24 +67,36 @@ def unbatched_action_spec(action_spec: TensorSpec) -> TensorSpec:
     return action_spec
 
 
-def _mlp(in_features: int, out_features: int, hidden: Sequence[int], activation: str) -> MLP:
+def build_mlp(
+    in_features: int,
+    out_features: int,
+    hidden: Sequence[int],
+    activation: str,
+    final_init: float | None = None,
+) -> MLP:
+    """An ``MLP`` with ``hidden`` widths and ``activation`` (``algo.activation``).
+
+    ``final_init``: redraw the last layer's weights and biases from ``U(-final_init, final_init)``
+    (after the default initialisation, weights first), e.g. ``FINAL_LAYER_INIT`` for a policy head.
+    """
     hidden = [int(h) for h in hidden]
     if not hidden or any(h <= 0 for h in hidden):
         raise ValueError(f"hidden layer sizes must be a non-empty list of positive ints, got {hidden}")
-    return MLP(
+    mlp = MLP(
         in_features=in_features,
         out_features=out_features,
         num_cells=hidden,
         activation_class=get_activation(activation),
     )
+    if final_init is not None:
+        last = [m for m in mlp.modules() if isinstance(m, nn.Linear)][-1]
+        with torch.no_grad():
+            last.weight.uniform_(-final_init, final_init)
+            last.bias.uniform_(-final_init, final_init)
+    return mlp
 
 
-def _last_linear(module: nn.Module) -> nn.Linear:
-    linears = [m for m in module.modules() if isinstance(m, nn.Linear)]
-    return linears[-1]
-
-
-def make_ddpg_agent(
+def build_ddpg_agent(
     observation_dim: int,
     action_spec: TensorSpec,
     actor_hidden: Sequence[int] = (256, 256),
@@ -107,11 +124,7 @@ def make_ddpg_agent(
     action_dim = int(spec.shape[-1])
     observation_dim = int(observation_dim)
 
-    actor_mlp = _mlp(observation_dim, action_dim, actor_hidden, activation)
-    last = _last_linear(actor_mlp)
-    with torch.no_grad():
-        last.weight.uniform_(-FINAL_LAYER_INIT, FINAL_LAYER_INIT)
-        last.bias.uniform_(-FINAL_LAYER_INIT, FINAL_LAYER_INIT)
+    actor_mlp = build_mlp(observation_dim, action_dim, actor_hidden, activation, final_init=FINAL_LAYER_INIT)
     actor = TensorDictSequential(
         TensorDictModule(actor_mlp, in_keys=["observation"], out_keys=["param"]),
         TanhModule(in_keys=["param"], out_keys=["action"], spec=spec),
@@ -119,6 +132,6 @@ def make_ddpg_agent(
 
     # MLP concatenates its positional inputs along the last dim, so the
     # ValueOperator's two in_keys become cat(observation, action).
-    critic_mlp = _mlp(observation_dim + action_dim, 1, critic_hidden, activation)
+    critic_mlp = build_mlp(observation_dim + action_dim, 1, critic_hidden, activation)
     critic = ValueOperator(critic_mlp, in_keys=["observation", "action"])
     return actor.to(device), critic.to(device)

@@ -2,7 +2,7 @@
 
 Residual policy learning (Silver et al. 2018; Johannink et al. 2019): ``a = clip(a_prior(s) +
 scale * tanh(f(s)))`` where ``a_prior`` is the artificial potential field of
-``usv_torchrl.planning.potential_field`` computed from the *same observation* and ``f`` an MLP
+``usv_torchrl.controllers.potential_field`` computed from the *same observation* and ``f`` an MLP
 trained by DDPG through the critic ``Q(s, a)``. The last layer starts near zero, so training
 starts from the controller (about three in four random maps solved) instead of from a random
 policy, and DDPG only has to learn where the field goes wrong (pockets, gaps, the boat's
@@ -21,11 +21,12 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torch import nn
 
-from usv_torchrl.agents.networks import FINAL_LAYER_INIT, _last_linear, _mlp
+from usv_torchrl.agents.networks import FINAL_LAYER_INIT, build_mlp
+from usv_torchrl.controllers.potential_field import PotentialFieldPolicy
 from usv_torchrl.envs.kinematics import KinematicLimits
-from usv_torchrl.planning.potential_field import PotentialFieldPolicy
+from usv_torchrl.errors import ConfigError
 
-__all__ = ["ResidualActor", "make_residual_actor"]
+__all__ = ["ResidualActor", "build_residual_actor"]
 
 
 class ResidualActor(TensorDictModuleBase):
@@ -37,7 +38,7 @@ class ResidualActor(TensorDictModuleBase):
     def __init__(self, prior: PotentialFieldPolicy, net: nn.Module, scale: float) -> None:
         super().__init__()
         if not 0.0 < scale <= 2.0:
-            raise ValueError(f"algo.residual.scale must lie in (0, 2], got {scale!r}")
+            raise ConfigError(f"algo.residual.scale must lie in (0, 2], got {scale!r}")
         self.prior, self.net, self.scale = prior, net, float(scale)
 
     def correction(self, obs: torch.Tensor) -> torch.Tensor:
@@ -53,7 +54,7 @@ class ResidualActor(TensorDictModuleBase):
         return td
 
 
-def make_residual_actor(
+def build_residual_actor(
     observation_dim: int,
     k: int,
     obs_scale: float,
@@ -64,18 +65,17 @@ def make_residual_actor(
     prior_gains: dict | None = None,
     device: torch.device | str = "cpu",
 ) -> ResidualActor:
+    """The potential field for ``k`` observed obstacles (``prior_gains``: its keyword arguments) plus
+    ``scale * tanh(MLP)`` with ``hidden`` widths, for an observation of ``observation_dim`` features."""
     prior_gains = dict(prior_gains or {})
     unknown = sorted(set(prior_gains) - set(PotentialFieldPolicy.GAIN_NAMES))
     if unknown:
-        raise ValueError(f"algo.residual.prior_gains: unknown gain(s) {unknown}; "
+        raise ConfigError(f"algo.residual.prior_gains: unknown gain(s) {unknown}; "
                          f"known: {list(PotentialFieldPolicy.GAIN_NAMES)}")
     prior = PotentialFieldPolicy(int(k), float(obs_scale), limits, **prior_gains)
     if prior.observation_dim != int(observation_dim):
         raise ValueError(f"residual actor: the observation has {observation_dim} features, "
                          f"the potential field expects {prior.observation_dim} (k={k})")
-    net = _mlp(int(observation_dim), 2, hidden, activation)
-    last = _last_linear(net)
-    with torch.no_grad():
-        last.weight.uniform_(-FINAL_LAYER_INIT, FINAL_LAYER_INIT)
-        last.bias.uniform_(-FINAL_LAYER_INIT, FINAL_LAYER_INIT)
+    # Near-zero last layer: training starts from the potential field itself.
+    net = build_mlp(int(observation_dim), 2, hidden, activation, final_init=FINAL_LAYER_INIT)
     return ResidualActor(prior, net, scale).to(device)

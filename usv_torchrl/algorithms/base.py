@@ -1,25 +1,137 @@
 """What the training loop needs from an algorithm, whatever its family.
 
-``train.py`` collects batches with ``policy``, hands them to ``store``, calls ``update`` the
-configured number of times, evaluates ``actor`` greedily and checkpoints ``state_dict()``.
-An algorithm family (DDPG, DQN, CPER-MADDPG) is one subclass in this folder.
+The loop collects batches with ``collector_policy(i)``, hands them to ``store``, calls ``update``
+the configured number of times, evaluates ``actor`` greedily and checkpoints ``state_dict()``;
+``evaluate.py`` rebuilds the actor of a checkpoint with ``eval_actor_from_state``. A family (DDPG
+and TD3, DQN, CPER-MADDPG) is one subclass of :class:`Algorithm` with its config schema, a subclass
+of :class:`AlgoConfig`, in the same module. This module holds what the families share: the contract,
+the ``algo`` schema's base (and the rule its presets follow), and the action-noise exploration.
 """
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Optional, Sequence
 
 import torch
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
+from torchrl.data import TensorDictPrioritizedReplayBuffer
 
+from usv_torchrl.agents.exploration import build_exploration_policy, get_noise_module
 from usv_torchrl.envs.usv_env import USVEnv
+from usv_torchrl.training.replay import anneal_beta
+
+__all__ = ["ActionNoiseMixin", "ActorCriticAlgoConfig", "AlgoConfig", "Algorithm", "NoiseConfig", "PERConfig"]
 
 
-class Algorithm:
-    """Base class. Subclasses set ``policy``, ``actor`` and ``buffer`` in ``__init__``."""
+# ----------------------------------------------------------------------------------------- schema
+@dataclass
+class NoiseConfig:
+    """Exploration noise (paper Eq. 12): variance ``max(scale^2 d / (d + t), floor^2)`` at step t."""
 
+    schedule: str = "inverse_step"  # inverse_step | constant | ou
+    scale: float = 0.5
+    floor: float = 0.1
+    decay_steps: float = 2000.0  # t counts vectorized env steps (one per boat-batch step)
+    ou_theta: float = 0.15
+    ou_sigma: float = 0.2
+
+
+@dataclass
+class PERConfig:
+    """Prioritized replay (paper Eq. 10-11). ``alpha = 0`` is uniform replay."""
+
+    alpha: float = 0.6
+    beta: float = 0.4
+    beta_end: float = 1.0  # beta is annealed linearly to this over the run
+    eps: float = 1e-6
+
+
+@dataclass
+class AlgoConfig:
+    """The ``algo`` node: what every learner family reads (``usv_torchrl/algorithms/``).
+
+    Each family extends it next to its learner: ``DDPGAlgoConfig`` (``algorithms/ddpg.py``, the
+    learners ``ddpg`` and ``td3``), ``DQNAlgoConfig`` (``dqn.py``), ``CPERAlgoConfig``
+    (``cper_maddpg.py``). ``usv_torchrl.config.register_configs`` stores them in the ``algo`` group as
+    ``ddpg_config``, ``dqn_config`` and ``cper_maddpg_config``; every ``conf/algo/*.yaml`` extends
+    one in its ``defaults`` (directly or through another preset), so Hydra validates a run against
+    its own family's keys and a run carries no other family's blocks.
+
+    The rule for ``conf/algo/*.yaml``: a preset states only what differs from its family schema,
+    whose defaults are the paper's method (``improved_ddpg``), and it lives in the ``algo`` package.
+    Settings of the environment or the run (generated maps, route guidance, more boats, rewards)
+    belong in ``conf/experiment/`` or ``conf/ablation/``. One exception, kept so that ``algo=ddpg``
+    and ``algo=dqn`` mean what the paper's Table 4 means: the original baselines are defined with
+    the sparse reward of Eq. 4 and every obstacle observed, so ``conf/algo/ddpg.yaml`` and
+    ``dqn.yaml`` are ``@package _global_`` and set ``env.reward`` and ``env.k_nearest`` too.
+    """
+
+    name: str = "improved_ddpg"
+    label: str = "Improved DDPG"
+    family: str = "ddpg"  # ddpg | td3 | dqn | cper_maddpg: which learner (usv_torchrl/algorithms/)
+    collectors: int = 2  # 2: bidirectional search (start->goal and goal->start); 1: start only
+    critic_hidden: list[int] = field(default_factory=lambda: [128, 128])  # the Q network(s)
+    activation: str = "relu"
+    gamma: float = 0.99
+    tau: float = 0.005
+    batch_size: int = 256
+    buffer_size: int = 200_000
+    warmup_frames: int = 2_000  # random-policy frames before the first update
+    updates_per_frame: float = 1.0  # gradient updates per collected frame (UTD ratio)
+    max_grad_norm: Optional[float] = None
+    per: PERConfig = field(default_factory=PERConfig)
+
+    @classmethod
+    def from_dict(cls, algo: Any) -> AlgoConfig:
+        """This schema filled from an ``algo`` mapping: a composed ``DictConfig`` or the dict a checkpoint
+        saved. Keys the schema lacks are dropped (checkpoints written before each family had its own
+        schema hold every family's blocks), missing keys take their defaults, and types are checked."""
+        data = algo if isinstance(algo, dict) else OmegaConf.to_container(algo, resolve=True)
+        schema = OmegaConf.structured(cls)
+        return OmegaConf.to_object(OmegaConf.merge(schema, _schema_keys(schema, data)))
+
+
+def _schema_keys(schema: DictConfig, data: dict) -> dict:
+    """``data`` without the keys that ``schema`` lacks, in nested blocks too (free-form dicts stay whole)."""
+    out = {}
+    for key, value in data.items():
+        if key not in schema:
+            continue
+        node = schema[key]
+        if isinstance(node, DictConfig) and OmegaConf.get_type(node) is not dict and isinstance(value, dict):
+            value = _schema_keys(node, value)
+        out[key] = value
+    return out
+
+
+@dataclass
+class ActorCriticAlgoConfig(AlgoConfig):
+    """What the actor-critic families add (DDPG, TD3, CPER-MADDPG): deterministic actors, their
+    optimizers and the exploration noise on their actions."""
+
+    actor_hidden: list[int] = field(default_factory=lambda: [128, 128])
+    actor_lr: float = 1e-4
+    critic_lr: float = 1e-3
+    weight_decay: float = 0.0
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+
+
+# --------------------------------------------------------------------------------------- contract
+class Algorithm(ABC):
+    """One learner family. Subclasses set ``policy``, ``actor`` and ``buffer`` in ``__init__``.
+
+    Abstract: :meth:`collector_policy`, :meth:`update`, :meth:`state_dict`, :meth:`load_state_dict`
+    and :meth:`eval_actor_from_state`. The rest has defaults: ``store`` extends the buffer,
+    ``sample`` draws from it, ``replay_sample`` anneals the importance-sampling exponent first,
+    ``pretrain`` does nothing, and there is no exploration schedule to advance.
+    """
+
+    #: The family's schema of the ``algo`` node; ``make_algorithm`` builds it from the run's config.
+    config_class: ClassVar[type[AlgoConfig]]
     #: Keys of a collector batch the replay buffer keeps (the rest is bookkeeping for the logs).
     buffer_keys: Sequence = (
         "observation", "action", "direction", ("next", "observation"), ("next", "reward"),
@@ -28,10 +140,13 @@ class Algorithm:
 
     policy: TensorDictModuleBase  # exploration policy the collectors run
     actor: TensorDictModuleBase  # deterministic policy: "observation" -> continuous "action"
+    buffer: TensorDictPrioritizedReplayBuffer  # what ``store`` fills and ``update`` samples
 
-    def __init__(self, cfg: DictConfig, envs: Sequence[USVEnv]) -> None:
-        self.cfg = cfg
+    def __init__(self, config: AlgoConfig, envs: Sequence[USVEnv],
+                 device: str | torch.device = "cpu") -> None:
+        self.config = config
         self.envs = list(envs)
+        self.device = device
 
     # -- data
     def store(self, batches: Sequence[TensorDictBase]) -> None:
@@ -40,11 +155,21 @@ class Algorithm:
             self.buffer.extend(batch.select(*self.buffer_keys).reshape(-1))
 
     def ready(self) -> bool:
-        return len(self.buffer) >= int(self.cfg.algo.batch_size)
+        return len(self.buffer) >= int(self.config.batch_size)
 
+    def sample(self) -> TensorDictBase:
+        """One training batch from the buffer."""
+        return self.buffer.sample()
+
+    def replay_sample(self, progress: float) -> TensorDictBase:
+        """The head of every update: beta annealed to ``progress`` (``algo.per``), then :meth:`sample`."""
+        per = self.config.per
+        anneal_beta(self.buffer, per.beta, per.beta_end, progress)
+        return self.sample()
+
+    @abstractmethod
     def collector_policy(self, i: int) -> TensorDictModuleBase:
-        """The policy collector ``i`` runs (default: the shared exploration ``policy``)."""
-        return self.policy
+        """The policy collector ``i`` runs (usually the shared exploration ``policy``)."""
 
     def pretrain(self) -> dict[str, float]:
         """Work before the first collected batch (e.g. learning from demonstrations); metrics."""
@@ -58,18 +183,49 @@ class Algorithm:
         """A scalar for the logs (noise sigma, epsilon)."""
         return float("nan")
 
+    @abstractmethod
     def update(self, progress: float) -> dict[str, float]:
-        """One gradient step; ``progress`` in [0, 1] is the fraction of the run done."""
-        raise NotImplementedError
+        """One gradient step; ``progress`` in [0, 1] is the fraction of the run done. Returns metrics."""
 
     # -- checkpoints
+    @abstractmethod
     def state_dict(self, with_buffer: bool = False) -> dict[str, Any]:
-        raise NotImplementedError
+        """Everything ``load_state_dict`` needs to continue training (the buffer only if asked)."""
 
+    @abstractmethod
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        raise NotImplementedError
+        """Restore what :meth:`state_dict` returned."""
 
     @classmethod
-    def eval_actor_from_state(cls, state: dict[str, Any], device: str | torch.device = "cpu") -> TensorDictModuleBase:
-        """Rebuild the deterministic ``actor`` from a training checkpoint (see ``evaluate.py``)."""
-        raise NotImplementedError
+    @abstractmethod
+    def eval_actor_from_state(cls, state: dict[str, Any],
+                              device: str | torch.device = "cpu") -> TensorDictModuleBase:
+        """Rebuild the deterministic ``actor`` from a training checkpoint (its ``config``,
+        ``observation_dim``, ``env_options`` and ``algorithm`` entries; see ``evaluate.py``)."""
+
+    @classmethod
+    def algorithm_state_from_actor(cls, actor_state: dict[str, Any]) -> dict[str, Any]:
+        """The ``algorithm`` entry of a checkpoint that holds only the actor's weights (an exported
+        actor file), in the layout :meth:`eval_actor_from_state` reads."""
+        return {"actor": actor_state}
+
+
+class ActionNoiseMixin:
+    """Exploration by noise added to a deterministic action: ``noise`` is the policy's noise module
+    (``usv_torchrl.agents.exploration``), stepped once per vectorized env step."""
+
+    noise: TensorDictModuleBase
+
+    def add_noise(self, actor: TensorDictModuleBase, action_spec, noise: NoiseConfig) -> None:
+        """Set ``policy`` (``actor`` plus the configured noise, paper Eq. 12) and ``noise`` (its module)."""
+        self.policy = build_exploration_policy(
+            actor, action_spec, schedule=noise.schedule, scale=noise.scale, floor=noise.floor,
+            decay_steps=noise.decay_steps, ou_theta=noise.ou_theta, ou_sigma=noise.ou_sigma,
+        )
+        self.noise = get_noise_module(self.policy)
+
+    def exploration_step(self, env_steps: int) -> None:
+        self.noise.step(int(env_steps))
+
+    def exploration_scale(self) -> float:
+        return float(self.noise.sigma.reshape(-1)[0])

@@ -5,11 +5,12 @@ The original code and its hyperparameters are not available; this is a documente
 
 * two agents: the *forward* boat (collector 0, start -> goal) and the *backward* boat
   (collector 1, goal -> start), each with its own actor ``mu_i(o_i)`` (the DDPG actor of
-  :func:`usv_torchrl.agents.make_ddpg_agent`);
+  :func:`usv_torchrl.agents.build_ddpg_agent`);
 * centralized critics (MADDPG, Lowe et al. 2017): ``Q_i(o_f, o_b, a_f, a_b)`` for each agent;
 * a joint transition pairs boat ``k`` of the forward batch with boat ``k`` of the backward batch
   at the same time step (both collectors step in lockstep with the same ``N`` and ``T``);
-* critic target of agent i: ``y_i = r_i + gamma (1 - terminated_i) Q'_i(o'_f, o'_b, mu'_f(o'_f), mu'_b(o'_b))``
+* critic target of agent i:
+  ``y_i = r_i + gamma (1 - terminated_i) Q'_i(o'_f, o'_b, mu'_f(o'_f), mu'_b(o'_b))``
   (each agent bootstraps with its OWN terminated flag; truncation bootstraps);
 * actor loss of agent i: ``-Q_i(o, a_i = mu_i(o_i), a_-i from the buffer)`` (critic detached);
 * combined prioritized replay: priority
@@ -29,25 +30,27 @@ come from ``convert_to_functional``, so TorchRL's ``SoftUpdate`` drives the targ
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import Any
 
 import torch
 from tensordict import TensorDict, TensorDictBase, TensorDictParams
 from tensordict.nn import TensorDictModule, TensorDictModuleBase
 from torch import nn
-from torchrl.data import Bounded, LazyTensorStorage, TensorDictPrioritizedReplayBuffer
+from torchrl.data import Bounded
 from torchrl.modules import MLP, ValueOperator
 from torchrl.objectives import LossModule, SoftUpdate
 
-from usv_torchrl.agents import get_noise_module
+from usv_torchrl.agents import build_ddpg_agent
 from usv_torchrl.agents.networks import get_activation
-from usv_torchrl.algorithms.base import Algorithm
-from usv_torchrl.training.loss import _params_of, _trainable
-from usv_torchrl.training.replay import PRIORITY_KEY, anneal_beta
+from usv_torchrl.algorithms.base import ActionNoiseMixin, ActorCriticAlgoConfig, Algorithm
+from usv_torchrl.errors import ConfigError
+from usv_torchrl.training.loss import optimizer_parameters, trainable_parameters
+from usv_torchrl.training.replay import PRIORITY_KEY, build_replay_buffer
 
 __all__ = [
-    "AGENTS", "CPERMADDPGAlgorithm", "DirectionalActor", "MADDPGLoss", "cper_priority",
-    "joint_transitions", "make_central_critic", "recency",
+    "AGENTS", "CPERAlgoConfig", "CPERConfig", "CPERMADDPGAlgorithm", "DirectionalActor", "MADDPGLoss",
+    "build_agent_actor", "build_central_critic", "cper_priority", "joint_transitions", "recency",
 ]
 
 #: Agent names (the nested key of each agent's entries in a joint transition) by direction 0 / 1.
@@ -55,6 +58,30 @@ AGENTS = ("forward", "backward")
 #: The keys of one agent in a joint transition (under ``agent`` and ``("next", agent)``).
 _NOW_KEYS = ("observation", "action")
 _NEXT_KEYS = ("observation", "reward", "done", "terminated")
+
+
+# ----------------------------------------------------------------------------------------- schema
+@dataclass
+class CPERConfig:
+    """``algo.cper``: the combined prioritized replay of the reconstructed CPER-MADDPG."""
+
+    td_weight: float = 1.0  # weight of |TD error| (mean of the two critics') in the priority
+    reward_weight: float = 0.5  # weight of |reward| (mean of the two boats') in the priority
+    recency_weight: float = 0.5  # weight of recency (1: newest transition, 0: oldest in the buffer)
+    recent_fraction: float = 0.25  # share of each batch that is the newest transitions
+
+
+@dataclass
+class CPERAlgoConfig(ActorCriticAlgoConfig):
+    """The ``algo`` node of CPER-MADDPG, stored as ``cper_maddpg_config``. Networks, optimizers,
+    replay alpha/beta and noise default to improved DDPG's (the shared schema defaults), so the
+    comparison with it is fair."""
+
+    name: str = "cper_maddpg"
+    label: str = "CPER-MADDPG (reconstructed)"
+    family: str = "cper_maddpg"
+    collectors: int = 2  # the forward and the backward boat: the method needs both
+    cper: CPERConfig = field(default_factory=CPERConfig)
 
 
 # ------------------------------------------------------------------------------------------ actor
@@ -84,7 +111,8 @@ class DirectionalActor(TensorDictModuleBase):
         return tensordict
 
 
-def make_central_critic(agent: str, observation_dim: int, action_dim: int, hidden, activation: str) -> ValueOperator:
+def build_central_critic(agent: str, observation_dim: int, action_dim: int, hidden, activation: str,
+                         device="cpu") -> ValueOperator:
     """``Q_agent(o_f, o_b, a_f, a_b)``: reads both agents' observations and actions, writes
     ``(agent, "state_action_value")``."""
     mlp = MLP(
@@ -92,15 +120,15 @@ def make_central_critic(agent: str, observation_dim: int, action_dim: int, hidde
         num_cells=[int(h) for h in hidden], activation_class=get_activation(activation),
     )
     in_keys = [(a, "observation") for a in AGENTS] + [(a, "action") for a in AGENTS]
-    return ValueOperator(mlp, in_keys=in_keys, out_keys=[(agent, "state_action_value")])
+    return ValueOperator(mlp, in_keys=in_keys, out_keys=[(agent, "state_action_value")]).to(device)
 
 
-def _make_actor(observation_dim: int, algo, device):
-    from usv_torchrl.agents import make_ddpg_agent
-
-    actor, _ = make_ddpg_agent(
-        int(observation_dim), Bounded(-1.0, 1.0, shape=(2,)), actor_hidden=tuple(algo["actor_hidden"]),
-        critic_hidden=tuple(algo["critic_hidden"]), activation=algo["activation"], device=device,
+def build_agent_actor(observation_dim: int, config: ActorCriticAlgoConfig, device) -> TensorDictModuleBase:
+    """One agent's actor: the DDPG actor of ``config``'s widths (the DDPG critic built beside it is
+    dropped, which keeps the draw order of the initial weights of every earlier run)."""
+    actor, _ = build_ddpg_agent(
+        int(observation_dim), Bounded(-1.0, 1.0, shape=(2,)), actor_hidden=tuple(config.actor_hidden),
+        critic_hidden=tuple(config.critic_hidden), activation=config.activation, device=device,
     )
     return actor
 
@@ -163,7 +191,7 @@ class MADDPGLoss(LossModule):
     def __init__(self, actors: dict, critics: dict, gamma: float) -> None:
         super().__init__()
         if not 0.0 <= gamma <= 1.0:
-            raise ValueError(f"algo.gamma must be in [0, 1], got {gamma}")
+            raise ConfigError(f"algo.gamma must be in [0, 1], got {gamma}")
         for agent in AGENTS:
             self.convert_to_functional(actors[agent], f"actor_{agent}", create_target_params=True)
             self.convert_to_functional(critics[agent], f"critic_{agent}", create_target_params=True)
@@ -221,64 +249,60 @@ class MADDPGLoss(LossModule):
 
 
 # -------------------------------------------------------------------------------------- algorithm
-class CPERMADDPGAlgorithm(Algorithm):
+class CPERMADDPGAlgorithm(ActionNoiseMixin, Algorithm):
     """``algo.family: cper_maddpg``; needs ``algo.collectors: 2`` (forward and backward boats)."""
 
-    def __init__(self, cfg, envs) -> None:
-        super().__init__(cfg, envs)
-        algo = cfg.algo
-        if int(algo.collectors) != 2 or len(self.envs) != 2:
-            raise ValueError(
+    config_class = CPERAlgoConfig
+    config: CPERAlgoConfig
+
+    def __init__(self, config: CPERAlgoConfig, envs, device="cpu") -> None:
+        super().__init__(config, envs, device)
+        if int(config.collectors) != 2 or len(self.envs) != 2:
+            raise ConfigError(
                 f"algo.family=cper_maddpg is a two-agent method (forward and backward boat): it needs "
-                f"algo.collectors: 2, got algo.collectors={algo.collectors} ({len(self.envs)} envs)"
+                f"algo.collectors: 2, got algo.collectors={config.collectors} ({len(self.envs)} envs)"
             )
         env = self.envs[0]
         obs_dim = int(env.observation_dim)
         action_dim = int(env.action_spec.shape[-1])
-        device = cfg.device
-        self.actors = {a: _make_actor(obs_dim, algo, device) for a in AGENTS}
+        self.actors = {a: build_agent_actor(obs_dim, config, device) for a in AGENTS}
         self.critics = {
-            a: make_central_critic(a, obs_dim, action_dim, algo.critic_hidden, algo.activation).to(device)
+            a: build_central_critic(a, obs_dim, action_dim, config.critic_hidden, config.activation, device)
             for a in AGENTS
         }
         self.actor = DirectionalActor(self.actors["forward"], self.actors["backward"])
-        from usv_torchrl.training.factories import make_exploration
-
         # One noise module on top of the direction-aware actor: independent N(0, sigma_t^2) per row,
         # one schedule (t counts vectorized steps of the lockstep collectors).
-        self.policy = make_exploration(cfg, self.actor, env)
-        self.noise = get_noise_module(self.policy)
-        p = algo.per
-        # Same buffer as make_replay_buffer's, without a default batch size: each update draws
-        # batch_size - n_recent prioritized samples (see ``sample``).
-        if min(float(p.alpha), float(p.beta), float(p.eps)) < 0:
-            raise ValueError(f"replay alpha, beta and eps must be >= 0, got {p.alpha}, {p.beta}, {p.eps}")
-        self.buffer = TensorDictPrioritizedReplayBuffer(
-            alpha=float(p.alpha), beta=float(p.beta), eps=float(p.eps),
-            storage=LazyTensorStorage(int(algo.buffer_size), device=device), priority_key=PRIORITY_KEY,
-        )
-        self.loss = MADDPGLoss(self.actors, self.critics, gamma=float(algo.gamma))
-        if not 0.0 < float(algo.tau) <= 1.0:
-            raise ValueError(f"algo.tau must be in (0, 1], got {algo.tau}")
-        self.target_updater = SoftUpdate(self.loss, tau=float(algo.tau))
-        actor_params = [p for a in AGENTS for p in _trainable(getattr(self.loss, f"actor_{a}_params"))]
-        critic_params = [p for a in AGENTS for p in _trainable(getattr(self.loss, f"critic_{a}_params"))]
-        wd = float(algo.weight_decay)
-        self.actor_opt = torch.optim.Adam(actor_params, lr=float(algo.actor_lr), weight_decay=wd)
-        self.critic_opt = torch.optim.Adam(critic_params, lr=float(algo.critic_lr), weight_decay=wd)
-        c = algo.cper
+        self.add_noise(self.actor, env.action_spec, config.noise)
+        p = config.per
+        # No default batch size: each update draws batch_size - n_recent prioritized samples (``sample``).
+        self.buffer = build_replay_buffer(size=int(config.buffer_size), batch_size=None, alpha=float(p.alpha),
+                                          beta=float(p.beta), eps=float(p.eps), device=device)
+        self.loss = MADDPGLoss(self.actors, self.critics, gamma=float(config.gamma))
+        if not 0.0 < float(config.tau) <= 1.0:
+            raise ConfigError(f"algo.tau must be in (0, 1], got {config.tau}")
+        self.target_updater = SoftUpdate(self.loss, tau=float(config.tau))
+        actor_params = [p for a in AGENTS
+                        for p in trainable_parameters(getattr(self.loss, f"actor_{a}_params"))]
+        critic_params = [p for a in AGENTS
+                         for p in trainable_parameters(getattr(self.loss, f"critic_{a}_params"))]
+        wd = float(config.weight_decay)
+        self.actor_opt = torch.optim.Adam(actor_params, lr=float(config.actor_lr), weight_decay=wd)
+        self.critic_opt = torch.optim.Adam(critic_params, lr=float(config.critic_lr), weight_decay=wd)
+        c = config.cper
         if not 0.0 <= float(c.recent_fraction) < 1.0:
-            raise ValueError(f"algo.cper.recent_fraction must be in [0, 1), got {c.recent_fraction}")
+            raise ConfigError(f"algo.cper.recent_fraction must be in [0, 1), got {c.recent_fraction}")
         if min(float(c.td_weight), float(c.reward_weight), float(c.recency_weight)) < 0:
-            raise ValueError("algo.cper.td_weight, reward_weight and recency_weight must be >= 0")
-        self.n_recent = int(round(float(c.recent_fraction) * int(algo.batch_size)))
+            raise ConfigError("algo.cper.td_weight, reward_weight and recency_weight must be >= 0")
+        self.n_recent = int(round(float(c.recent_fraction) * int(config.batch_size)))
         self._inserted = 0  # joint transitions stored so far (the next step_id)
-        self._newest = torch.zeros(0, dtype=torch.long)  # storage indices of the newest n_recent, oldest first
+        # storage indices of the newest n_recent, oldest first
+        self._newest = torch.zeros(0, dtype=torch.long)
         self._max_td = 1.0  # running max of |delta|: the TD part of a new transition's priority
 
     # -- data
     def _weights(self):
-        c = self.cfg.algo.cper
+        c = self.config.cper
         return float(c.td_weight), float(c.reward_weight), float(c.recency_weight)
 
     def _priority(self, td_abs: torch.Tensor, batch: TensorDictBase) -> torch.Tensor:
@@ -294,7 +318,8 @@ class CPERMADDPGAlgorithm(Algorithm):
             )
         joint = joint_transitions(batches[0], batches[1])
         m = joint.shape[0]
-        joint.set("step_id", torch.arange(self._inserted, self._inserted + m, dtype=torch.long, device=joint.device))
+        step_id = torch.arange(self._inserted, self._inserted + m, dtype=torch.long, device=joint.device)
+        joint.set("step_id", step_id)
         index = torch.as_tensor(self.buffer.extend(joint)).reshape(-1).cpu()
         self._inserted += m
         # New transitions: TD part = the largest |delta| seen so far (so each is likely replayed),
@@ -304,41 +329,33 @@ class CPERMADDPGAlgorithm(Algorithm):
         if self.n_recent > 0:
             self._newest = torch.cat([self._newest, index])[-self.n_recent:]
 
-    def ready(self) -> bool:
-        return len(self.buffer) >= int(self.cfg.algo.batch_size)
-
     def sample(self) -> TensorDictBase:
         """``batch_size - n_recent`` prioritized samples followed by the ``n_recent`` newest transitions."""
-        n_prior = int(self.cfg.algo.batch_size) - int(self._newest.numel())
+        n_prior = int(self.config.batch_size) - int(self._newest.numel())
         prioritized = self.buffer.sample(n_prior)
         if self._newest.numel() == 0:
             return prioritized
         recent = self.buffer.storage.get(self._newest).clone()
         recent.set("index", self._newest.to(prioritized.get("index").dtype).to(recent.device))
-        recent.set("priority_weight", torch.ones(recent.shape[0], dtype=prioritized.get("priority_weight").dtype,
-                                                 device=recent.device))
+        weight_dtype = prioritized.get("priority_weight").dtype
+        recent.set("priority_weight", torch.ones(recent.shape[0], dtype=weight_dtype, device=recent.device))
         return torch.cat([prioritized.select(*recent.keys(True, True)), recent], 0)
 
+    def collector_policy(self, i: int):
+        return self.policy
+
     # -- learning
-    def exploration_step(self, env_steps: int) -> None:
-        self.noise.step(int(env_steps))
-
-    def exploration_scale(self) -> float:
-        return float(self.noise.sigma.reshape(-1)[0])
-
     def update(self, progress: float) -> dict[str, float]:
-        per = self.cfg.algo.per
-        anneal_beta(self.buffer, per.beta, per.beta_end, progress)
-        batch = self.sample()
+        batch = self.replay_sample(progress)
         losses = self.loss(batch)
         self.actor_opt.zero_grad(set_to_none=True)
         self.critic_opt.zero_grad(set_to_none=True)
         (losses["loss_actor"] + losses["loss_value"]).backward()
         metrics: dict[str, float] = {}
-        max_norm = self.cfg.algo.max_grad_norm
+        max_norm = self.config.max_grad_norm
         if max_norm is not None:
-            metrics["grad_norm_actor"] = float(nn.utils.clip_grad_norm_(_params_of(self.actor_opt), float(max_norm)))
-            metrics["grad_norm_critic"] = float(nn.utils.clip_grad_norm_(_params_of(self.critic_opt), float(max_norm)))
+            for name, opt in (("grad_norm_actor", self.actor_opt), ("grad_norm_critic", self.critic_opt)):
+                metrics[name] = float(nn.utils.clip_grad_norm_(optimizer_parameters(opt), float(max_norm)))
         self.actor_opt.step()
         self.critic_opt.step()
         self.target_updater.step()
@@ -379,11 +396,23 @@ class CPERMADDPGAlgorithm(Algorithm):
 
     @classmethod
     def eval_actor_from_state(cls, state, device="cpu"):
-        algo = state["config"]["algo"]
+        config = cls.config_class.from_dict(state["config"]["algo"])
         sd = state["algorithm"] if "algorithm" in state else state
         actors = []
         for agent in AGENTS:
-            actor = _make_actor(int(state["observation_dim"]), algo, device)
+            actor = build_agent_actor(int(state["observation_dim"]), config, device)
             actor.load_state_dict(sd[f"actor_{agent}"])
             actors.append(actor)
         return DirectionalActor(*actors)
+
+    @classmethod
+    def algorithm_state_from_actor(cls, actor_state: dict[str, Any]) -> dict[str, Any]:
+        """An exported ``DirectionalActor``'s weights split into the two agents' actors
+        (``actor_forward``, ``actor_backward``: the layout of a training checkpoint)."""
+        if "actor_forward" in actor_state:  # already in that layout
+            return dict(actor_state)
+        return {
+            f"actor_{agent}": {k[len(f"{agent}_actor."):]: v for k, v in actor_state.items()
+                               if k.startswith(f"{agent}_actor.")}
+            for agent in AGENTS
+        }

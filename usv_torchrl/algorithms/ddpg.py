@@ -1,119 +1,122 @@
-"""The DDPG family: ``improved_ddpg`` (the paper's method), its paper variant and plain ``ddpg``.
+"""The DDPG family: ``improved_ddpg`` (the paper's method), its paper variant, plain ``ddpg`` and the
+``generalist``, learned by DDPG or, with ``algo.family=td3``, by TD3 (``td3.py``).
 
-What separates them is configuration only (reward, region restriction, replay alpha, number of
-collectors, noise schedule); the learner is the same: TorchRL's ``DDPGLoss`` with target actor
-and critic, TD(0), ``SoftUpdate(tau)``, a ``TensorDictPrioritizedReplayBuffer`` whose priority
-is |TD error| and whose importance weights weight the loss.
+What separates the presets is configuration only (reward, region restriction, replay alpha, number
+of collectors, noise schedule, residual actor); the DDPG learner is TorchRL's ``DDPGLoss`` with
+target actor and critic, TD(0), ``SoftUpdate(tau)``, a ``TensorDictPrioritizedReplayBuffer`` whose
+priority is |TD error| and whose importance weights weight the loss.
+
+This module also holds what the two learners share: the family's schema :class:`DDPGAlgoConfig`
+(``ddpg_config``, which every DDPG-family preset extends) and the off-policy actor-critic base
+:class:`OffPolicyActorCritic` (networks, exploration noise, buffer, checkpoints).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import Any
 
 from torchrl.data import Bounded
 
-from usv_torchrl.agents import get_noise_module
-from usv_torchrl.algorithms.base import Algorithm
-from usv_torchrl.training.factories import (
-    make_ddpg_agent, make_exploration, make_loss_module, make_optimizer, make_replay_buffer,
-)
-from usv_torchrl.training.loss import update_step
-from usv_torchrl.training.replay import anneal_beta
+from usv_torchrl.agents import build_ddpg_agent
+from usv_torchrl.agents.residual import ResidualActor, build_residual_actor
+from usv_torchrl.algorithms.base import ActionNoiseMixin, ActorCriticAlgoConfig, Algorithm
+from usv_torchrl.algorithms.imitation import EXPERT_KEY, Imitation, ImitationConfig
+from usv_torchrl.envs.usv_env import OBSERVATION_FIELDS, OBSTACLE_FIELDS, USVEnvConfig
+from usv_torchrl.errors import ConfigError
+from usv_torchrl.training.loss import build_loss_module, build_optimizers, build_target_updater, update_step
+from usv_torchrl.training.replay import build_replay_buffer
+
+__all__ = [
+    "DDPGAlgoConfig", "DDPGAlgorithm", "OffPolicyActorCritic", "ResidualConfig", "TD3Config",
+    "configured_residual_actor",
+]
 
 
-def _residual_actor(algo, observation_dim: int, env_options: dict, device):
-    """``algo.residual.enabled``: the potential field + learned correction, for this observation layout."""
-    from usv_torchrl.agents.residual import make_residual_actor
-    from usv_torchrl.envs.usv_env import OBSERVATION_FIELDS, OBSTACLE_FIELDS, USVEnvConfig
+# ------------------------------------------------------------------------------------------ schema
+@dataclass
+class TD3Config:
+    """``algo.family: td3``: TorchRL's TD3Loss (twin critics, target smoothing, delayed actor).
 
+    Read by ``td3.py``, defined here: every DDPG-family preset carries this block, because
+    ``algo.family=td3`` switches the learner within the family schema, and ``td3.py`` builds on this
+    module (so it cannot be imported from there).
+    """
+
+    policy_noise: float = 0.2  # std of the noise on the target action
+    noise_clip: float = 0.5
+    policy_delay: int = 2  # critic steps per actor step (and target update)
+
+
+@dataclass
+class ResidualConfig:
+    """The actor as the potential-field controller plus a learned correction (``agents/residual.py``)."""
+
+    enabled: bool = False
+    scale: float = 1.0  # the correction is scale * tanh(MLP): 1.0 can undo any prior action
+    # > 0: actor loss -Q / mean|Q| + penalty * mean(tanh(MLP)^2): stay near the controller
+    # unless the critic says otherwise (the TD3+BC form, with the controller as the reference).
+    penalty: float = 0.0
+    # gains of the potential field (``PotentialFieldPolicy`` keyword arguments); empty: its defaults
+    prior_gains: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass
+class DDPGAlgoConfig(ActorCriticAlgoConfig):
+    """The ``algo`` node of the DDPG family (learners ``ddpg`` and ``td3``), stored as ``ddpg_config``.
+    Its defaults are the paper's method, ``improved_ddpg``."""
+
+    actor_start_updates: int = 0  # critic-only updates first (the actor waits for a useful critic)
+    td3: TD3Config = field(default_factory=TD3Config)
+    imitation: ImitationConfig = field(default_factory=ImitationConfig)
+    residual: ResidualConfig = field(default_factory=ResidualConfig)
+
+
+def configured_residual_actor(config: DDPGAlgoConfig, observation_dim: int, env_options: dict,
+                              device) -> ResidualActor:
+    """The residual actor of ``config`` (``algo.residual``, actor widths) for the observation layout
+    of the env options ``env_options`` (the number of observed obstacles follows from its size)."""
     env_cfg = USVEnvConfig(**{k: v for k, v in env_options.items() if k in USVEnvConfig.__dataclass_fields__})
     k = (observation_dim - len(OBSERVATION_FIELDS)) // len(OBSTACLE_FIELDS)
-    return make_residual_actor(observation_dim, k, env_cfg.obs_scale, env_cfg.kinematics,
-                               hidden=tuple(algo["actor_hidden"]), activation=algo["activation"],
-                               scale=float(algo["residual"]["scale"]),
-                               prior_gains=dict(algo["residual"].get("prior_gains") or {}), device=device)
+    residual = config.residual
+    return build_residual_actor(observation_dim, k, env_cfg.obs_scale, env_cfg.kinematics,
+                                hidden=tuple(config.actor_hidden), activation=config.activation,
+                                scale=float(residual.scale), prior_gains=dict(residual.prior_gains),
+                                device=device)
 
 
-def _residual_enabled(algo) -> bool:
-    residual = algo.get("residual") if hasattr(algo, "get") else None
-    return bool(residual and residual.get("enabled"))
+# ------------------------------------------------------------------------------------ shared base
+class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
+    """A deterministic actor (or the residual actor) and a critic Q(s, a) sized for the envs, the
+    actor plus exploration noise as the collectors' policy, and one prioritized buffer.
 
+    Subclasses build the loss (with its target networks), the optimizers and ``update``; the
+    checkpoint layout (actor, loss, optimizers, noise, update count, optional buffer) is shared.
+    """
 
-class DDPGAlgorithm(Algorithm):
-    def __init__(self, cfg, envs) -> None:
-        super().__init__(cfg, envs)
-        self.actor, self.critic = make_ddpg_agent(cfg, envs[0])
-        if _residual_enabled(cfg.algo):
-            self.actor = _residual_actor(cfg.algo, envs[0].observation_dim, envs[0].options(), cfg.device)
-        self.policy = make_exploration(cfg, self.actor, envs[0])
-        self.noise = get_noise_module(self.policy)
-        self.buffer = make_replay_buffer(cfg)
-        self.loss, self.target_updater = make_loss_module(cfg, self.actor, self.critic)
-        self.actor_opt, self.critic_opt = make_optimizer(cfg, self.loss)
-        self.imitation = None
-        self.updates = 0  # gradient updates so far (the actor starts after algo.actor_start_updates)
-        if cfg.algo.get("imitation") is not None and cfg.algo.imitation.enabled:
-            from usv_torchrl.algorithms.imitation import EXPERT_KEY, Imitation
+    config_class = DDPGAlgoConfig
+    config: DDPGAlgoConfig
 
-            if int(cfg.algo.warmup_frames) > 0:
-                # Random warm-up actions bypass the policy, so those frames would carry no label.
-                raise ValueError("algo.imitation.enabled needs algo.warmup_frames=0 (the demonstrations replace the warm-up)")
-            self.imitation = Imitation(cfg.algo.imitation, envs, self.actor)
-            self.buffer_keys = (*self.buffer_keys, EXPERT_KEY)
+    def __init__(self, config: DDPGAlgoConfig, envs, device="cpu") -> None:
+        super().__init__(config, envs, device)
+        env = self.envs[0]
+        # Built before the residual actor even when it replaces the actor: the critic is this one,
+        # and the draw order of the initial weights stays that of every earlier run.
+        self.actor, self.critic = build_ddpg_agent(
+            env.observation_dim, env.action_spec, actor_hidden=tuple(config.actor_hidden),
+            critic_hidden=tuple(config.critic_hidden), activation=config.activation, device=device,
+        )
+        if config.residual.enabled:
+            self.actor = configured_residual_actor(config, env.observation_dim, env.options(), device)
+        self.add_noise(self.actor, env.action_spec, config.noise)
+        p = config.per
+        self.buffer = build_replay_buffer(size=int(config.buffer_size), batch_size=int(config.batch_size),
+                                          alpha=float(p.alpha), beta=float(p.beta), eps=float(p.eps),
+                                          device=device)
+        self.updates = 0  # gradient updates so far
 
     def collector_policy(self, i: int):
-        if self.imitation is None:
-            return self.policy
-        return self.imitation.collector_policy(i, self.policy)
-
-    def pretrain(self) -> dict[str, float]:
-        """With imitation: fill the buffer with demonstrations and learn from them first."""
-        if self.imitation is None:
-            return {}
-        im = self.cfg.algo.imitation
-        metrics: dict[str, float] = {}
-        if int(im.demo_frames) > 0:
-            demos = self.imitation.demonstrations(self.envs, int(im.demo_frames), self.buffer_keys)
-            self.buffer.extend(demos)
-            metrics["demo_frames"] = float(demos.shape[0])
-        for _ in range(int(im.pretrain_updates) if self.ready() else 0):
-            sample = self.buffer.sample()
-            metrics.update(update_step(
-                self.loss, self.actor_opt, self.critic_opt, self.target_updater, sample, self.buffer,
-                self.cfg.algo.max_grad_norm,
-                actor_loss_fn=lambda td, b: self.imitation.actor_loss(td, b, rl_weight=0.0),
-            ))
-            metrics["bc_error"] = self.imitation.last_bc
-        return metrics
-
-    def exploration_step(self, env_steps: int) -> None:
-        self.noise.step(int(env_steps))
-
-    def exploration_scale(self) -> float:
-        return float(self.noise.sigma.reshape(-1)[0])
-
-    def update(self, progress: float) -> dict[str, float]:
-        per = self.cfg.algo.per
-        anneal_beta(self.buffer, per.beta, per.beta_end, progress)
-        sample = self.buffer.sample()
-        actor_loss_fn = None if self.imitation is None else self.imitation.actor_loss
-        if actor_loss_fn is None and _residual_enabled(self.cfg.algo) and float(self.cfg.algo.residual.penalty) > 0:
-            actor_loss_fn = self._residual_actor_loss
-        self.updates += 1
-        metrics = update_step(self.loss, self.actor_opt, self.critic_opt, self.target_updater, sample,
-                              self.buffer, self.cfg.algo.max_grad_norm, actor_loss_fn=actor_loss_fn,
-                              step_actor=self.updates > int(self.cfg.algo.get("actor_start_updates", 0)))
-        if self.imitation is not None:
-            metrics["bc_error"] = self.imitation.last_bc
-        return metrics
-
-    def _residual_actor_loss(self, loss_td, batch):
-        """``-Q / mean|Q| + penalty * mean |correction|^2`` (``algo.residual.penalty``)."""
-        q_scale = loss_td["pred_value"].detach().abs().mean().clamp_min(1e-3)
-        correction = self.actor.correction(batch.get("observation"))
-        penalty = correction.pow(2).sum(-1).mean()
-        self.last_penalty = float(penalty.detach())
-        return loss_td["loss_actor"] / q_scale + float(self.cfg.algo.residual.penalty) * penalty
+        return self.policy
 
     def state_dict(self, with_buffer: bool = False) -> dict[str, Any]:
         return {
@@ -127,6 +130,7 @@ class DDPGAlgorithm(Algorithm):
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
+        # The loss holds the online actor and critic by reference: its state restores them too.
         self.loss.load_state_dict(state["loss"])
         self.actor_opt.load_state_dict(state["actor_opt"])
         self.critic_opt.load_state_dict(state["critic_opt"])
@@ -137,17 +141,82 @@ class DDPGAlgorithm(Algorithm):
 
     @classmethod
     def eval_actor_from_state(cls, state, device="cpu"):
-        from usv_torchrl.agents import make_ddpg_agent as _make
-
-        algo = state["config"]["algo"]
-        if _residual_enabled(algo):
-            actor = _residual_actor(algo, int(state["observation_dim"]), state["env_options"], device)
-            actor.load_state_dict(state["algorithm"]["actor"] if "algorithm" in state else state["actor"])
-            return actor
-        actor, _ = _make(
-            int(state["observation_dim"]), Bounded(-1.0, 1.0, shape=(2,)),
-            actor_hidden=tuple(algo["actor_hidden"]), critic_hidden=tuple(algo["critic_hidden"]),
-            activation=algo["activation"], device=device,
-        )
+        config = cls.config_class.from_dict(state["config"]["algo"])
+        observation_dim = int(state["observation_dim"])
+        if config.residual.enabled:
+            actor = configured_residual_actor(config, observation_dim, state["env_options"], device)
+        else:
+            actor, _ = build_ddpg_agent(
+                observation_dim, Bounded(-1.0, 1.0, shape=(2,)), actor_hidden=tuple(config.actor_hidden),
+                critic_hidden=tuple(config.critic_hidden), activation=config.activation, device=device,
+            )
         actor.load_state_dict(state["algorithm"]["actor"] if "algorithm" in state else state["actor"])
         return actor
+
+
+# ------------------------------------------------------------------------------------------ DDPG
+class DDPGAlgorithm(OffPolicyActorCritic):
+    """DDPG (``algo.family: ddpg``), with the imitation option (``algo.imitation``) and the residual
+    actor's penalty (``algo.residual.penalty``) in the actor loss."""
+
+    def __init__(self, config: DDPGAlgoConfig, envs, device="cpu") -> None:
+        super().__init__(config, envs, device)
+        self.loss = build_loss_module(self.actor, self.critic, gamma=float(config.gamma))
+        self.target_updater = build_target_updater(self.loss, tau=float(config.tau))
+        self.actor_opt, self.critic_opt = build_optimizers(self.loss, config.actor_lr, config.critic_lr,
+                                                           weight_decay=config.weight_decay)
+        self.imitation = None
+        if config.imitation.enabled:
+            if int(config.warmup_frames) > 0:
+                # Random warm-up actions bypass the policy, so those frames would carry no label.
+                raise ConfigError("algo.imitation.enabled needs algo.warmup_frames=0 "
+                                 "(the demonstrations replace the warm-up)")
+            self.imitation = Imitation(config.imitation, self.envs, self.actor)
+            self.buffer_keys = (*self.buffer_keys, EXPERT_KEY)
+
+    def collector_policy(self, i: int):
+        if self.imitation is None:
+            return self.policy
+        return self.imitation.collector_policy(i, self.policy)
+
+    def pretrain(self) -> dict[str, float]:
+        """With imitation: fill the buffer with demonstrations and learn from them first."""
+        if self.imitation is None:
+            return {}
+        im = self.config.imitation
+        metrics: dict[str, float] = {}
+        if int(im.demo_frames) > 0:
+            demos = self.imitation.demonstrations(self.envs, int(im.demo_frames), self.buffer_keys)
+            self.buffer.extend(demos)
+            metrics["demo_frames"] = float(demos.shape[0])
+        for _ in range(int(im.pretrain_updates) if self.ready() else 0):
+            sample = self.buffer.sample()
+            metrics.update(update_step(
+                self.loss, self.actor_opt, self.critic_opt, self.target_updater, sample, self.buffer,
+                self.config.max_grad_norm,
+                actor_loss_fn=lambda td, b: self.imitation.actor_loss(td, b, rl_weight=0.0),
+            ))
+            metrics["bc_error"] = self.imitation.last_bc
+        return metrics
+
+    def update(self, progress: float) -> dict[str, float]:
+        sample = self.replay_sample(progress)
+        actor_loss_fn = None if self.imitation is None else self.imitation.actor_loss
+        residual = self.config.residual
+        if actor_loss_fn is None and residual.enabled and float(residual.penalty) > 0:
+            actor_loss_fn = self._residual_actor_loss
+        self.updates += 1
+        metrics = update_step(self.loss, self.actor_opt, self.critic_opt, self.target_updater, sample,
+                              self.buffer, self.config.max_grad_norm, actor_loss_fn=actor_loss_fn,
+                              step_actor=self.updates > int(self.config.actor_start_updates))
+        if self.imitation is not None:
+            metrics["bc_error"] = self.imitation.last_bc
+        return metrics
+
+    def _residual_actor_loss(self, loss_td, batch):
+        """``-Q / mean|Q| + penalty * mean |correction|^2`` (``algo.residual.penalty``)."""
+        q_scale = loss_td["pred_value"].detach().abs().mean().clamp_min(1e-3)
+        correction = self.actor.correction(batch.get("observation"))
+        penalty = correction.pow(2).sum(-1).mean()
+        self.last_penalty = float(penalty.detach())
+        return loss_td["loss_actor"] / q_scale + float(self.config.residual.penalty) * penalty

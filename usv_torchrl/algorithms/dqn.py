@@ -18,10 +18,10 @@ Modules (all TorchRL):
   network after every gradient step (the same target-update rule as the DDPG family, so the
   comparison differs in the learner only), Adam with ``algo.dqn.lr``.
 
-Replay is ``make_replay_buffer(cfg)`` (the preset sets ``algo.per.alpha = 0``: uniform). With
-``alpha > 0`` the priority written back is |TD error|: DQNLoss writes the *squared* error
-``(pred - target)^2`` into its ``td_error`` key (torchrl 0.15 ``objectives/dqn.py``), so it is
-square-rooted into the buffer's ``td_abs_error`` key, as the DDPG family does.
+Replay is the prioritized buffer of ``training/replay.py`` (the preset sets ``algo.per.alpha = 0``:
+uniform). With ``alpha > 0`` the priority written back is |TD error|: DQNLoss writes the *squared*
+error ``(pred - target)^2`` into its ``td_error`` key (torchrl 0.15 ``objectives/dqn.py``), so it
+is square-rooted into the buffer's ``td_abs_error`` key, as the DDPG family does.
 
 Warm-up frames: TorchRL's ``Collector`` acts with ``env.rand_action`` during
 ``init_random_frames``, which writes a continuous ``action`` only and bypasses the policy.
@@ -33,10 +33,10 @@ warm-up transitions this labels a uniformly random continuous action with its ne
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import Any
 
 import torch
-from omegaconf import DictConfig
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictSequential
 from torch import nn
@@ -45,17 +45,45 @@ from torchrl.modules import MLP, EGreedyModule, QValueModule
 from torchrl.objectives import DQNLoss, SoftUpdate, ValueEstimators
 
 from usv_torchrl.agents.networks import get_activation
-from usv_torchrl.algorithms.base import Algorithm
-from usv_torchrl.training.factories import make_replay_buffer
-from usv_torchrl.training.replay import PRIORITY_KEY, anneal_beta
+from usv_torchrl.algorithms.base import AlgoConfig, Algorithm
+from usv_torchrl.errors import ConfigError
+from usv_torchrl.training.loss import optimizer_parameters
+from usv_torchrl.training.replay import PRIORITY_KEY, build_replay_buffer
+
+__all__ = ["ACTION_INDEX", "DQNAlgoConfig", "DQNAlgorithm", "DQNConfig", "IndexToAction", "action_grid",
+           "build_dqn_actor"]
 
 ACTION_INDEX = "action_index"  # one-hot over the grid, what DQNLoss reads
+
+
+@dataclass
+class DQNConfig:
+    """``algo.dqn``: the continuous action discretized to a steering x throttle grid, epsilon-greedy."""
+
+    steering_levels: int = 5  # evenly spaced in [-1, 1]
+    throttle_levels: int = 3  # evenly spaced in [-1, 1]
+    eps_init: float = 1.0
+    eps_end: float = 0.05
+    eps_decay_steps: int = 3000  # vectorized env steps (annealed linearly)
+    double_dqn: bool = True
+    lr: float = 1e-3
+
+
+@dataclass
+class DQNAlgoConfig(AlgoConfig):
+    """The ``algo`` node of the DQN family, stored as ``dqn_config``. The Q network's widths are
+    ``critic_hidden``; there is no actor network and no action noise."""
+
+    name: str = "dqn"
+    label: str = "DQN"
+    family: str = "dqn"
+    dqn: DQNConfig = field(default_factory=DQNConfig)
 
 
 def action_grid(steering_levels: int, throttle_levels: int) -> torch.Tensor:
     """``[steering_levels * throttle_levels, 2]`` table of continuous actions, steering-major."""
     if int(steering_levels) < 1 or int(throttle_levels) < 1:
-        raise ValueError(f"algo.dqn steering_levels and throttle_levels must be >= 1, got "
+        raise ConfigError(f"algo.dqn steering_levels and throttle_levels must be >= 1, got "
                          f"{steering_levels}, {throttle_levels}")
 
     def levels(n: int) -> torch.Tensor:
@@ -81,14 +109,14 @@ class IndexToAction(nn.Module):
         return torch.nn.functional.one_hot(d.argmin(-1), self.table.shape[0]).to(torch.long)
 
 
-def make_dqn_actor(observation_dim: int, algo, device: str | torch.device = "cpu"):
-    """``(qnet, to_action, actor)`` from the ``algo`` config (a DictConfig or a plain dict)."""
-    dqn = algo["dqn"]
-    table = action_grid(dqn["steering_levels"], dqn["throttle_levels"])
+def build_dqn_actor(observation_dim: int, config: DQNAlgoConfig, device: str | torch.device = "cpu"):
+    """``(qnet, to_action, actor)``: the Q network over the grid of ``config.dqn``, the grid lookup
+    and the greedy actor (both share the Q network)."""
+    table = action_grid(config.dqn.steering_levels, config.dqn.throttle_levels)
     n = table.shape[0]
-    hidden = [int(h) for h in algo["critic_hidden"]]
+    hidden = [int(h) for h in config.critic_hidden]
     mlp = MLP(in_features=int(observation_dim), out_features=n, num_cells=hidden,
-              activation_class=get_activation(algo["activation"]))
+              activation_class=get_activation(config.activation))
     spec = OneHot(n, dtype=torch.long, device=device)
     # QValueModule directly: QValueActor(spec=..., action_key="action_index") raises in torchrl 0.15
     # (its spec processing looks for an "action" leaf), and the one-hot spec lives in the loss and
@@ -104,25 +132,32 @@ def make_dqn_actor(observation_dim: int, algo, device: str | torch.device = "cpu
 
 
 class DQNAlgorithm(Algorithm):
+    """DQN (``algo.family: dqn``) on the action grid; explores epsilon-greedily."""
+
+    config_class = DQNAlgoConfig
+    config: DQNAlgoConfig
     buffer_keys = (*Algorithm.buffer_keys, ACTION_INDEX)
 
-    def __init__(self, cfg: DictConfig, envs) -> None:
-        super().__init__(cfg, envs)
-        algo, dqn = cfg.algo, cfg.algo.dqn
-        self.qnet, self.to_action, self.actor = make_dqn_actor(envs[0].observation_dim, algo, cfg.device)
+    def __init__(self, config: DQNAlgoConfig, envs, device="cpu") -> None:
+        super().__init__(config, envs, device)
+        dqn = config.dqn
+        self.qnet, self.to_action, self.actor = build_dqn_actor(self.envs[0].observation_dim, config, device)
         self.spec = self.qnet.action_spec
         self.egreedy = EGreedyModule(
             self.spec, eps_init=float(dqn.eps_init), eps_end=float(dqn.eps_end),
             annealing_num_steps=max(int(dqn.eps_decay_steps), 1), action_key=ACTION_INDEX,
-            device=cfg.device,
+            device=device,
         )
         self.policy = TensorDictSequential(self.qnet, self.egreedy, self.to_action)
-        self.buffer = make_replay_buffer(cfg)
+        p = config.per
+        self.buffer = build_replay_buffer(size=int(config.buffer_size), batch_size=int(config.batch_size),
+                                          alpha=float(p.alpha), beta=float(p.beta), eps=float(p.eps),
+                                          device=device)
         self.loss = DQNLoss(self.qnet, action_space=self.spec, delay_value=True,
                             double_dqn=bool(dqn.double_dqn))
         self.loss.set_keys(action=ACTION_INDEX)
-        self.loss.make_value_estimator(ValueEstimators.TD0, gamma=float(algo.gamma))
-        self.target_updater = SoftUpdate(self.loss, tau=float(algo.tau))
+        self.loss.make_value_estimator(ValueEstimators.TD0, gamma=float(config.gamma))
+        self.target_updater = SoftUpdate(self.loss, tau=float(config.tau))
         self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=float(dqn.lr))  # online Q only
 
     # -- data
@@ -134,6 +169,9 @@ class DQNAlgorithm(Algorithm):
             flat.set("action", self.to_action.module(index))
             self.buffer.extend(flat)
 
+    def collector_policy(self, i: int):
+        return self.policy
+
     # -- exploration
     def exploration_step(self, env_steps: int) -> None:
         self.egreedy.step(int(env_steps))
@@ -143,10 +181,7 @@ class DQNAlgorithm(Algorithm):
 
     # -- learning
     def update(self, progress: float) -> dict[str, float]:
-        per = self.cfg.algo.per
-        anneal_beta(self.buffer, per.beta, per.beta_end, progress)
-        sample = self.buffer.sample()
-        return self.update_on(sample)
+        return self.update_on(self.replay_sample(progress))
 
     def update_on(self, sample: TensorDictBase) -> dict[str, float]:
         """One gradient step on ``sample`` (a buffer sample, or any batch with the buffer's keys)."""
@@ -154,9 +189,10 @@ class DQNAlgorithm(Algorithm):
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         metrics: dict[str, float] = {}
-        if self.cfg.algo.max_grad_norm is not None:
-            params = [p for g in self.optimizer.param_groups for p in g["params"]]
-            metrics["grad_norm_critic"] = float(nn.utils.clip_grad_norm_(params, float(self.cfg.algo.max_grad_norm)))
+        max_norm = self.config.max_grad_norm
+        if max_norm is not None:
+            params = optimizer_parameters(self.optimizer)
+            metrics["grad_norm_critic"] = float(nn.utils.clip_grad_norm_(params, float(max_norm)))
         self.optimizer.step()
         self.target_updater.step()
         # DQNLoss wrote (pred - target)^2 (before this step); the priority is |delta|.
@@ -187,6 +223,7 @@ class DQNAlgorithm(Algorithm):
 
     @classmethod
     def eval_actor_from_state(cls, state, device="cpu"):
-        _, _, actor = make_dqn_actor(int(state["observation_dim"]), state["config"]["algo"], device)
+        config = cls.config_class.from_dict(state["config"]["algo"])
+        _, _, actor = build_dqn_actor(int(state["observation_dim"]), config, device)
         actor.load_state_dict(state["algorithm"]["actor"])
         return actor

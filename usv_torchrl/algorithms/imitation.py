@@ -1,6 +1,6 @@
 """Learning from a demonstrator: DAgger-style labels and a behaviour-cloning term for DDPG.
 
-The demonstrator is the classical stack of ``usv_torchrl.planning.path_follower`` (shortest path
+The demonstrator is the classical stack of ``usv_torchrl.controllers.path_follower`` (shortest path
 on the grown map + pure pursuit), which knows the whole training map. It is used three ways:
 
 1. demonstrations: before training, its (noise-perturbed) rollouts fill the replay buffer, each
@@ -16,14 +16,37 @@ its observation only: nothing of the demonstrator or of the map is left.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 
+from usv_torchrl.controllers.path_follower import PathFollowerPolicy
 from usv_torchrl.envs.usv_env import USVEnv
-from usv_torchrl.planning.path_follower import PathFollowerPolicy, planned_paths
+from usv_torchrl.errors import ConfigError
+from usv_torchrl.planning.route import planned_paths
 
 EXPERT_KEY = "expert_action"
+
+
+@dataclass
+class ImitationConfig:
+    """``algo.imitation`` of the DDPG family (the generalist): the planner + tracker of
+    ``usv_torchrl.controllers.path_follower`` labels every state the boats visit with its action
+    (DAgger-style labels), and the actor loss adds a behaviour-cloning term (TD3+BC-style:
+    ``rl_weight * (-Q / mean|Q|) + bc_weight * |pi(s) - a_expert|^2``). Training maps only: the
+    actor itself sees nothing but its observation, so it plans alone on maps it never saw.
+    """
+
+    enabled: bool = False
+    demo_frames: int = 0  # demonstrator transitions put into the buffer before training
+    demo_noise: float = 0.3  # std of the Gaussian noise on the executed demo actions (labels stay clean)
+    pretrain_updates: int = 0  # updates on the demonstrations (BC + critic TD) before training
+    bc_weight: float = 1.0
+    rl_weight: float = 1.0  # 0: pure behaviour cloning (DAgger)
+    margin: float = 0.4  # obstacles grown by this for the demonstrator's plans (m)
+    lookahead: float = 1.5  # pure-pursuit lookahead (m)
 
 
 class NoisyExpert(TensorDictModuleBase):
@@ -35,7 +58,7 @@ class NoisyExpert(TensorDictModuleBase):
     def __init__(self, noise: float) -> None:
         super().__init__()
         if noise < 0:
-            raise ValueError(f"algo.imitation.demo_noise must be >= 0, got {noise!r}")
+            raise ConfigError(f"algo.imitation.demo_noise must be >= 0, got {noise!r}")
         self.noise = float(noise)
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
@@ -47,11 +70,11 @@ class NoisyExpert(TensorDictModuleBase):
 class Imitation:
     """The demonstrator of a run's training maps, and the imitation-regularised actor loss."""
 
-    def __init__(self, imitation_cfg, envs: list[USVEnv], actor) -> None:
+    def __init__(self, imitation_cfg: ImitationConfig, envs: list[USVEnv], actor) -> None:
         self.cfg = imitation_cfg
         self.actor = actor
         if float(imitation_cfg.bc_weight) < 0 or float(imitation_cfg.rl_weight) < 0:
-            raise ValueError("algo.imitation.bc_weight and rl_weight must be >= 0")
+            raise ConfigError("algo.imitation.bc_weight and rl_weight must be >= 0")
         # Every env of a run holds the same maps (one pool): plan them once.
         self.paths = planned_paths(envs[0].scenarios, margin=float(imitation_cfg.margin))
         self.labellers = [self.labeller(env) for env in envs]
@@ -79,7 +102,8 @@ class Imitation:
             out.append(td.select(*keys).reshape(-1))
         return torch.cat(out)
 
-    def actor_loss(self, loss_td: TensorDictBase, batch: TensorDictBase, rl_weight: float | None = None) -> torch.Tensor:
+    def actor_loss(self, loss_td: TensorDictBase, batch: TensorDictBase,
+                   rl_weight: float | None = None) -> torch.Tensor:
         """``rl_weight * loss_actor / mean|Q| + bc_weight * mean |pi(s) - a_expert|^2``."""
         rl = float(self.cfg.rl_weight) if rl_weight is None else float(rl_weight)
         pred = self.actor(batch.select("observation").clone(False)).get("action")

@@ -14,10 +14,12 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
+from usv_torchrl.envs.usv_env import USVEnv
+from usv_torchrl.resources import preset_dir
 from usv_torchrl.scenario import Scenario
 
 GYM_ID = "usv_torchrl/USV-v0"
-PRESET_DIR = Path(__file__).resolve().parents[2] / "conf" / "scenario"
+PRESET_DIR = preset_dir()
 
 
 def resolve_scenario(scenario: Scenario | str | Path) -> Scenario:
@@ -40,8 +42,6 @@ class USVGymEnv(gym.Env):
     metadata = {"render_modes": []}
 
     def __init__(self, scenario: Scenario | str | Path = "paper_20x20", **options: Any) -> None:
-        from usv_torchrl.envs.usv_env import USVEnv
-
         self.scenario = resolve_scenario(scenario)
         self._env = USVEnv(self.scenario, batch_size=[1], device="cpu", **options)
         d = self._env.observation_dim
@@ -59,7 +59,8 @@ class USVGymEnv(gym.Env):
         a = torch.as_tensor(np.asarray(action, dtype=np.float32)).reshape(1, 2)
         out = self._env._step(TensorDict({"action": a}, batch_size=[1]))
         obs = out["observation"][0].numpy().astype(np.float32)
-        return obs, float(out["reward"][0, 0]), bool(out["terminated"][0, 0]), bool(out["truncated"][0, 0]), self._info(out)
+        terminated, truncated = bool(out["terminated"][0, 0]), bool(out["truncated"][0, 0])
+        return obs, float(out["reward"][0, 0]), terminated, truncated, self._info(out)
 
     @staticmethod
     def _info(out) -> dict[str, Any]:

@@ -32,31 +32,39 @@ from dataclasses import dataclass
 
 import torch
 
+from usv_torchrl.errors import ConfigError
+
 
 @dataclass(frozen=True)
 class KinematicLimits:
-    """The paper's limits (Section 3.1); every one is a config value of the environment."""
+    """The paper's limits (Section 3.1), validated.
 
-    dt: float = 1.0
-    min_speed: float = 0.0
-    max_speed: float = 1.0
-    max_acceleration: float = 0.8
-    max_angular_acceleration_deg: float = 20.0
-    max_angular_velocity_deg: float = 20.0
-    max_heading_change_deg: float = 30.0
-    steerage_speed: float = 0.1
+    Every one is an option of the environment: the values and their defaults are written once, in
+    ``USVEnvConfig``, and ``USVEnvConfig(...).kinematics`` builds this object from them (the
+    paper's limits: ``USVEnvConfig().kinematics``).
+    """
+
+    dt: float
+    min_speed: float
+    max_speed: float
+    max_acceleration: float
+    max_angular_acceleration_deg: float
+    max_angular_velocity_deg: float
+    max_heading_change_deg: float
+    steerage_speed: float
 
     def __post_init__(self) -> None:
         for name in ("dt", "max_speed", "max_acceleration", "max_angular_acceleration_deg",
                      "max_angular_velocity_deg", "max_heading_change_deg"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"kinematics.{name} must be a positive finite number, got {value!r}")
+                raise ConfigError(f"kinematics.{name} must be a positive finite number, got {value!r}")
         if not (isinstance(self.steerage_speed, (int, float)) and 0.0 <= self.steerage_speed <= self.max_speed):
-            raise ValueError(f"kinematics.steerage_speed must lie in [0, max_speed], got {self.steerage_speed!r}")
+            raise ConfigError(f"kinematics.steerage_speed must lie in [0, max_speed], got {self.steerage_speed!r}")
         if not (0.0 <= self.min_speed < self.max_speed):
-            raise ValueError(
-                f"kinematics.min_speed must lie in [0, max_speed), got {self.min_speed!r} (max_speed={self.max_speed!r})"
+            raise ConfigError(
+                f"kinematics.min_speed must lie in [0, max_speed), got {self.min_speed!r} "
+                f"(max_speed={self.max_speed!r})"
             )
 
     @property

@@ -29,33 +29,40 @@ from dataclasses import dataclass
 
 import torch
 
+from usv_torchrl.errors import ConfigError
+
 REWARD_TERMS = ("goal", "collision", "distance", "near_obstacle", "heading", "step_cost")
 REWARDS = ("paper", "paper_literal", "sparse")
 
 
 @dataclass(frozen=True)
 class RewardConfig:
-    """Weights of the reward terms (the paper's values by default)."""
+    """The reward (``kind``: one of ``REWARDS``) and the weights of its terms, validated.
 
-    kind: str = "paper"
-    goal_reward: float = 10.0
-    collision_penalty: float = -5.0
-    distance_weight: float = 10.0
-    near_obstacle_penalty: float = -1.0
-    near_obstacle_threshold: float = 1.0 / 6.0
-    heading_weight: float = 5.0
-    step_cost: float = -0.1
-    shaping_gamma: float = 0.99
-    sparse_goal_reward: float = 5.0
-    sparse_collision_penalty: float = -2.0
+    Every field is an option of the environment: the values and their defaults (the paper's) are
+    written once, in ``USVEnvConfig`` (``kind`` is its ``reward``), and
+    ``USVEnvConfig(...).reward_config`` builds this object from them.
+    """
+
+    kind: str
+    goal_reward: float
+    collision_penalty: float
+    distance_weight: float
+    near_obstacle_penalty: float
+    near_obstacle_threshold: float
+    heading_weight: float
+    step_cost: float
+    shaping_gamma: float
+    sparse_goal_reward: float
+    sparse_collision_penalty: float
 
     def __post_init__(self) -> None:
         if self.kind not in REWARDS:
-            raise ValueError(f"reward must be one of {REWARDS}, got {self.kind!r}")
+            raise ConfigError(f"reward must be one of {REWARDS}, got {self.kind!r}")
         if not 0.0 < self.shaping_gamma <= 1.0:
-            raise ValueError(f"shaping_gamma must lie in (0, 1], got {self.shaping_gamma!r}")
+            raise ConfigError(f"shaping_gamma must lie in (0, 1], got {self.shaping_gamma!r}")
         if self.near_obstacle_threshold < 0:
-            raise ValueError(f"near_obstacle_threshold must be >= 0, got {self.near_obstacle_threshold!r}")
+            raise ConfigError(f"near_obstacle_threshold must be >= 0, got {self.near_obstacle_threshold!r}")
 
 
 def reward_terms(

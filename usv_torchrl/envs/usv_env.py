@@ -19,6 +19,8 @@ from torchrl.envs import EnvBase
 from usv_torchrl.envs.geometry import ObstacleTensors
 from usv_torchrl.envs.kinematics import KinematicLimits, integrate, wrap_angle
 from usv_torchrl.envs.rewards import REWARD_TERMS, RewardConfig, reward_terms
+from usv_torchrl.errors import ConfigError
+from usv_torchrl.planning.route import Routes
 from usv_torchrl.scenario import Scenario
 
 DIRECTIONS = ("forward", "backward", "both")
@@ -48,13 +50,21 @@ OBSTACLE_FIELDS = ("offset_body_x / obs_scale", "offset_body_y / obs_scale", "cl
 
 @dataclass
 class USVEnvConfig:
-    """Every option of ``USVEnv`` (pass them as keyword arguments).
+    """Every option of ``USVEnv`` (pass them as keyword arguments), and the one place their
+    defaults are written.
 
     Kinematics (see ``usv_torchrl.envs.kinematics``): ``dt``, ``min_speed``, ``max_speed``,
     ``max_acceleration``, ``max_angular_acceleration_deg``, ``max_angular_velocity_deg``,
-    ``max_heading_change_deg``.
+    ``max_heading_change_deg``, ``steerage_speed``: the fields of ``KinematicLimits``, which
+    :attr:`kinematics` builds from them.
     Reward (see ``usv_torchrl.envs.rewards``): ``reward`` in ``paper`` / ``paper_literal`` /
-    ``sparse`` and the term weights.
+    ``sparse`` and the term weights: the fields of ``RewardConfig`` (``reward`` is its ``kind``),
+    which :attr:`reward_config` builds from them. The two dataclasses have no defaults of their
+    own, so these are the only ones; they are flat here so that the CLI keys (``env.max_speed``)
+    and the ``env_options`` of checkpoints stay one flat mapping.
+
+    The search direction is not an option: it is ``USVEnv``'s ``direction`` argument (set per
+    collector by the training factory).
     """
 
     # kinematics
@@ -80,7 +90,6 @@ class USVEnvConfig:
     sparse_collision_penalty: float = -2.0
     # episode
     max_steps: int = 200
-    direction: str = "forward"
     initial_heading: Any = "goal"  # "goal", a world angle in degrees, or a [lo, hi] range in degrees
     initial_heading_noise_deg: float = 0.0  # uniform +- noise added to the initial heading
     map_sampling: str = "fixed"
@@ -100,34 +109,33 @@ class USVEnvConfig:
     def __post_init__(self) -> None:
         if self.k_nearest == "all":
             self.k_nearest = None
-        if self.k_nearest is not None and (not isinstance(self.k_nearest, int) or isinstance(self.k_nearest, bool) or self.k_nearest < 0):
-            raise ValueError(f"k_nearest must be a non-negative int or None/'all', got {self.k_nearest!r}")
-        if self.direction not in DIRECTIONS:
-            raise ValueError(f"direction must be one of {DIRECTIONS}, got {self.direction!r}")
+        k = self.k_nearest
+        if k is not None and (not isinstance(k, int) or isinstance(k, bool) or k < 0):
+            raise ConfigError(f"k_nearest must be a non-negative int or None/'all', got {self.k_nearest!r}")
         if self.map_sampling not in MAP_SAMPLING:
-            raise ValueError(f"map_sampling must be one of {MAP_SAMPLING}, got {self.map_sampling!r}")
+            raise ConfigError(f"map_sampling must be one of {MAP_SAMPLING}, got {self.map_sampling!r}")
         if self.guidance not in GUIDANCE:
-            raise ValueError(f"guidance must be one of {GUIDANCE}, got {self.guidance!r}")
+            raise ConfigError(f"guidance must be one of {GUIDANCE}, got {self.guidance!r}")
         if not self.guidance_lookahead > 0:
-            raise ValueError(f"guidance_lookahead must be > 0, got {self.guidance_lookahead!r}")
+            raise ConfigError(f"guidance_lookahead must be > 0, got {self.guidance_lookahead!r}")
         if not self.guidance_margin >= 0:
-            raise ValueError(f"guidance_margin must be >= 0, got {self.guidance_margin!r}")
+            raise ConfigError(f"guidance_margin must be >= 0, got {self.guidance_margin!r}")
         if not isinstance(self.max_steps, int) or self.max_steps < 1:
-            raise ValueError(f"max_steps must be a positive int, got {self.max_steps!r}")
+            raise ConfigError(f"max_steps must be a positive int, got {self.max_steps!r}")
         for name in ("obs_scale", "padding_clearance", "sensor_range"):
             if not getattr(self, name) > 0:
-                raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
+                raise ConfigError(f"{name} must be > 0, got {getattr(self, name)!r}")
         ih = self.initial_heading
         if isinstance(ih, str):
             if ih != "goal":
-                raise ValueError(f"initial_heading must be 'goal', an angle or [lo, hi], got {ih!r}")
+                raise ConfigError(f"initial_heading must be 'goal', an angle or [lo, hi], got {ih!r}")
         elif isinstance(ih, (int, float)):
             if not math.isfinite(ih):
-                raise ValueError(f"initial_heading must be finite, got {ih!r}")
+                raise ConfigError(f"initial_heading must be finite, got {ih!r}")
         else:
             ih = list(ih)
             if len(ih) != 2 or not all(isinstance(x, (int, float)) and math.isfinite(x) for x in ih) or ih[0] > ih[1]:
-                raise ValueError(f"initial_heading range must be [lo, hi] with lo <= hi, got {self.initial_heading!r}")
+                raise ConfigError(f"initial_heading range must be [lo, hi] with lo <= hi, got {self.initial_heading!r}")
             self.initial_heading = ih
         self.kinematics  # validate
         self.reward_config
@@ -159,6 +167,8 @@ class USVEnv(EnvBase):
             pool from which every reset draws a map for each boat that resets.
         batch_size: ``[N]``, the number of boats.
         device: torch device.
+        direction: ``"forward"`` (every boat goes start -> goal), ``"backward"`` (goal -> start) or
+            ``"both"`` (even boats forward, odd ones backward).
         **options: fields of ``USVEnvConfig``.
 
     Observation (``[N, 15 + 4K]``, everything in the boat's frame so one policy serves both
@@ -189,13 +199,18 @@ class USVEnv(EnvBase):
         scenario: Scenario | Sequence[Scenario],
         batch_size: Sequence[int] | torch.Size = (1,),
         device: torch.device | str = "cpu",
+        *,
+        direction: str = "forward",
         **options: Any,
     ) -> None:
         batch_size = torch.Size(batch_size)
         if len(batch_size) != 1 or batch_size[0] < 1:
             raise ValueError(f"batch_size must be [N] with N >= 1, got {list(batch_size)}")
+        if direction not in DIRECTIONS:
+            raise ValueError(f"direction must be one of {DIRECTIONS}, got {direction!r}")
         super().__init__(device=device, batch_size=batch_size)
         self.config = cfg = USVEnvConfig(**options)
+        self._direction_option = direction
         self.limits = cfg.kinematics
         self.reward_cfg = cfg.reward_config
         n = batch_size[0]
@@ -228,17 +243,14 @@ class USVEnv(EnvBase):
             self._obstacles = pool
             self._per_boat_maps = False
 
-        if cfg.direction == "forward":
-            direction = torch.zeros(n, dtype=torch.long, device=dev)
-        elif cfg.direction == "backward":
-            direction = torch.ones(n, dtype=torch.long, device=dev)
+        if direction == "forward":
+            self._direction = torch.zeros(n, dtype=torch.long, device=dev)
+        elif direction == "backward":
+            self._direction = torch.ones(n, dtype=torch.long, device=dev)
         else:
-            direction = torch.arange(n, device=dev) % 2
-        self._direction = direction
+            self._direction = torch.arange(n, device=dev) % 2
         self._routes = None
         if cfg.guidance == "route":
-            from usv_torchrl.planning.route import Routes  # (planning imports this module)
-
             self._routes = Routes.plan(scenarios, cfg.guidance_margin).to(dev)
 
         m = pool.n_obstacles
@@ -416,7 +428,8 @@ class USVEnv(EnvBase):
         }
         zero = torch.zeros(n, 1, device=self.device)
         out["reward_terms"] = TensorDict(
-            {k: (col(terms[k]) if terms is not None else zero) for k in REWARD_TERMS}, batch_size=(n,), device=self.device
+            {k: (col(terms[k]) if terms is not None else zero) for k in REWARD_TERMS}, batch_size=(n,),
+            device=self.device
         )
         return out
 
@@ -567,5 +580,6 @@ class USVEnv(EnvBase):
             self._obstacles = self._pool.index_maps(self._map_index)
 
     def options(self) -> dict[str, Any]:
-        """The options this environment was built with (round-trips through ``USVEnv(**options)``)."""
-        return asdict(self.config)
+        """The options this environment was built with, and its ``direction`` (round-trips through
+        ``USVEnv(scenario, batch_size, **options)``)."""
+        return {"direction": self._direction_option, **asdict(self.config)}

@@ -4,8 +4,6 @@ The names below are pure numpy (no torch import). Definitions of every metric: d
 """
 
 from usv_torchrl.evaluation.convergence import (
-    EPISODE_COLUMNS,
-    EVAL_COLUMNS,
     as_columns,
     convergence_episode,
     convergence_report,
@@ -29,8 +27,6 @@ from usv_torchrl.evaluation.paths import (
 )
 
 __all__ = [
-    "EPISODE_COLUMNS",
-    "EVAL_COLUMNS",
     "PATH_MODES",
     "HeadingSeries",
     "JoinedPath",

@@ -2,42 +2,23 @@
 
 Pure numpy and the ``csv`` module (no pandas, no torch). Definitions in ``docs/metrics.md``.
 
-The per-episode training log has one row per finished episode, over *both* collectors (both
-directions), in the order the episodes finished, with the columns of :data:`EPISODE_COLUMNS`:
-
-========== ======= ==========================================================================
-column     type    meaning
-========== ======= ==========================================================================
-episode    int     running episode number of the run (both directions)
-direction  int     0: start -> goal, 1: goal -> start
-return     float   undiscounted sum of the episode's rewards
-steps      int     steps of the episode
-success    bool    the episode ended at its goal
-collision  bool    the episode ended in a collision (or left the water)
-frames     int     environment frames collected by the run when the episode finished
-wall_time  float   seconds since the run started when the episode finished
-phase      str     ``"warmup"`` (random-action warm-up, before the first learning update) or
-                   ``"train"``
-========== ======= ==========================================================================
-
-The evaluation log has one row per periodic greedy evaluation with the columns ``episode``
-(the number of *train-phase* episodes finished when it ran, the same count as
-:func:`convergence_episode`'s index), ``success`` (bool) and optionally ``frames`` and
-``wall_time``.
+Its inputs are the run log (``usv_torchrl.training.run_log``): ``episodes.csv`` rows (this
+module reads ``episode``, ``phase``, ``return``, ``success``, ``frames``, ``wall_time``) and
+``evals.csv`` rows (``episode``: train-phase episodes finished when it ran, ``success``, and
+optionally ``frames`` and ``wall_time``). Columns are defined in ``docs/metrics.md``.
 """
 
 from __future__ import annotations
 
-import csv
 import math
 import os
 from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
+from usv_torchrl.training.run_log import read_rows, write_rows
+
 __all__ = [
-    "EPISODE_COLUMNS",
-    "EVAL_COLUMNS",
     "moving_average",
     "final_level",
     "convergence_episode",
@@ -47,19 +28,6 @@ __all__ = [
     "read_episode_csv",
     "write_episode_csv",
 ]
-
-EPISODE_COLUMNS = (
-    "episode",
-    "direction",
-    "return",
-    "steps",
-    "success",
-    "collision",
-    "frames",
-    "wall_time",
-    "phase",
-)
-EVAL_COLUMNS = ("episode", "success", "frames", "wall_time")
 
 _SCALES = ("max", "final", "range")
 
@@ -250,8 +218,7 @@ def _convert(values) -> np.ndarray:
 
 def read_episode_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
     """Read a log CSV (header row + one row per episode/evaluation) into typed columns."""
-    with open(path, newline="") as f:
-        return as_columns(list(csv.DictReader(f)))
+    return as_columns(read_rows(path))
 
 
 def write_episode_csv(
@@ -259,25 +226,16 @@ def write_episode_csv(
     rows: Iterable[Mapping[str, Any]] | Mapping[str, Sequence],
     columns: Sequence[str] | None = None,
 ) -> None:
-    """Write ``rows`` (row dicts, or a dict of columns) as CSV with a header.
-
-    ``columns`` fixes the column order; default: :data:`EPISODE_COLUMNS` when the rows have
-    exactly those, otherwise the rows' own key order. Bools are written ``True``/``False``.
-    """
+    """Write ``rows`` (row dicts, or a dict of columns) as CSV with a header, in the order of
+    ``columns`` (default: the rows' own key order). Bools are written ``True``/``False``."""
     if hasattr(rows, "keys") and not isinstance(rows, (list, tuple)):
         keys = list(rows.keys())
         n = len(rows[keys[0]]) if keys else 0
         row_list = [{k: _py(rows[k][i]) for k in keys} for i in range(n)]
     else:
         row_list = [{k: _py(v) for k, v in r.items()} for r in rows]
-        keys = list(row_list[0].keys()) if row_list else list(columns or EPISODE_COLUMNS)
-    if columns is None:
-        columns = EPISODE_COLUMNS if set(keys) == set(EPISODE_COLUMNS) else keys
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    with open(path, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(columns))
-        writer.writeheader()
-        writer.writerows(row_list)
+        keys = list(row_list[0].keys()) if row_list else list(columns or ())
+    write_rows(path, list(columns) if columns is not None else keys, row_list)
 
 
 def _py(v):
@@ -309,8 +267,8 @@ def convergence_report(
     """Convergence summary of a run (JSON-friendly; keys documented in ``docs/metrics.md``).
 
     Args:
-        log_rows: the per-episode training log (:data:`EPISODE_COLUMNS`; see the module
-            docstring), rows in the order the episodes finished. ``phase`` may be missing
+        log_rows: the per-episode training log (``episodes.csv``; see the module docstring), rows
+            in the order the episodes finished. ``phase`` may be missing
             (every row is then a train episode).
         eval_rows: the periodic greedy evaluations (``episode``, ``success``, optional
             ``frames``, ``wall_time``), or ``None``.

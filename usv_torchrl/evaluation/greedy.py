@@ -19,6 +19,11 @@ from usv_torchrl.evaluation.paths import JoinedPath, bidirectional_path, json_fl
 from usv_torchrl.planning import shortest_path
 from usv_torchrl.scenario import Scenario
 
+#: Keys the metrics of every greedy evaluation have, so every ``eval.json`` of ``train`` and
+#: ``evaluate`` has them too (scripts outside this repo rely on them; docs/metrics.md).
+EVAL_KEYS = ("success", "path_length", "reference_length", "path_ratio", "min_clearance",
+             "max_heading_change_deg", "mode")
+
 
 @dataclass
 class GreedyResult:

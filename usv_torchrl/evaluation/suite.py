@@ -24,8 +24,8 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from usv_torchrl.envs.usv_env import USVEnv
 from usv_torchrl.evaluation.greedy import clearance_function
 from usv_torchrl.evaluation.paths import json_float, path_clearance, segment_lengths
-from usv_torchrl.planning.shortest_path import NoPathError, shortest_path
-from usv_torchrl.scenario import Scenario
+from usv_torchrl.planning.shortest_path import shortest_path
+from usv_torchrl.scenario import NoPathError, Scenario
 from usv_torchrl.scenario.generator import random_scenarios
 
 __all__ = [

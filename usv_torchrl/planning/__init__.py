@@ -1,24 +1,11 @@
-"""Classical planners. ``shortest_path`` is the reference (physical limit) for every map."""
+"""Pure geometry on a map: the reference shortest path and the routes built from it.
 
-from usv_torchrl.planning.shortest_path import (
-    CLEARANCE_TOL,
-    NoPathError,
-    free_water,
-    obstacle_geometries,
-    path_exists,
-    shortest_path,
-)
-from usv_torchrl.planning.potential_field import PotentialFieldPolicy  # noqa: F401  (APF baseline)
-from usv_torchrl.planning.route import Routes, planned_path, planned_paths
+``shortest_path`` is the reference (physical limit) for every map. Routes (planned paths on the
+grown map, as batched torch queries) live in :mod:`usv_torchrl.planning.route`; they are not
+imported here, so the planner alone (``python -m usv_torchrl.scenario check``) starts without
+torch. The free-water geometry both read is ``usv_torchrl.scenario.free_water``.
+"""
 
-__all__ = [
-    "CLEARANCE_TOL",
-    "NoPathError",
-    "Routes",
-    "free_water",
-    "obstacle_geometries",
-    "path_exists",
-    "planned_path",
-    "planned_paths",
-    "shortest_path",
-]
+from usv_torchrl.planning.shortest_path import shortest_path
+
+__all__ = ["shortest_path"]

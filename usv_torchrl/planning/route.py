@@ -1,6 +1,6 @@
 """Routes: a map's shortest path on a grown map, and batched queries along it.
 
-A route is the plan of the classical stack (``usv_torchrl.planning.path_follower``) and the
+A route is the plan of the classical stack (``usv_torchrl.controllers.path_follower``) and the
 guidance of the route-guided environment (``USVEnv(guidance="route")``): the shortest path of
 ``usv_torchrl.planning.shortest_path`` with every obstacle grown by a margin, so that cutting
 corners while tracking it does not touch the real obstacle. Where the grown map closes a passage
@@ -22,8 +22,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from usv_torchrl.planning.shortest_path import NoPathError, shortest_path
-from usv_torchrl.scenario import Scenario
+from usv_torchrl.planning.shortest_path import shortest_path
+from usv_torchrl.scenario import NoPathError, Scenario
 
 __all__ = ["Routes", "planned_path", "planned_paths"]
 

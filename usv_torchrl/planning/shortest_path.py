@@ -1,16 +1,9 @@
 """Reference planner: the shortest collision-free path, the physical limit for any policy.
 
-Geometry (what "collision-free" means here, shared with :meth:`Scenario.validate`):
-
-* every obstacle is grown by ``safety_radius + CLEARANCE_TOL``; circles become circumscribed
-  regular polygons and polygons are grown with mitred corners, so the planning obstacles
-  *contain* the true ones and the reference path is always really collision-free;
-* the free water is ``box(0, 0, W, H)`` minus the union of the planning obstacles; only the
-  connected component that holds the start matters.
-
-The tiny ``CLEARANCE_TOL`` closes zero-width gaps (two cells touching at a corner, a rect
-ending exactly at the edge of the water) that a point boat could otherwise "pass" and
-keeps the path strictly off the obstacles; it lengthens paths by ~1e-6 m per bend.
+It plans in the free water of ``usv_torchrl.scenario.free_water`` (the geometry that
+:meth:`Scenario.validate` checks with): obstacles grown by ``safety_radius + CLEARANCE_TOL``
+into conservative polygons, so the reference path is always really collision-free; only the
+connected component that holds the start matters.
 
 Search: a reduced visibility graph, built with shapely (vectorised ``covers`` tests, so the
 closed water, with start or goal on its edge such as the corner (0, 0), needs no special
@@ -33,90 +26,22 @@ import networkx as nx
 import numpy as np
 import shapely
 from shapely.geometry import LineString, Point
-from shapely.geometry.polygon import orient
 
-from usv_torchrl.scenario.schema import DEFAULT_CIRCLE_SEGMENTS, Scenario, ScenarioError
+from usv_torchrl.scenario.free_water import (
+    CLEARANCE_TOL,
+    DEFAULT_CIRCLE_SEGMENTS,
+    NoPathError,
+    component_of,
+    map_key,
+    water_components,
+)
+from usv_torchrl.scenario.schema import Scenario
 
-__all__ = [
-    "CLEARANCE_TOL",
-    "NoPathError",
-    "shortest_path",
-    "path_exists",
-    "obstacle_geometries",
-    "free_water",
-]
+__all__ = ["shortest_path"]
 
-#: Extra inflation of every obstacle in the planner (m), see the module docstring.
-CLEARANCE_TOL = 1e-6
 #: Outward growth of the water for the extremitypathfinder backend (must be < CLEARANCE_TOL
 #: so that obstacles reaching the edge of the water still seal it).
 _EPF_MARGIN = 0.5 * CLEARANCE_TOL
-
-
-class NoPathError(ScenarioError):
-    """The goal cannot be reached from the start without collision."""
-
-
-# --------------------------------------------------------------------------------------
-# geometry
-# --------------------------------------------------------------------------------------
-
-
-def obstacle_geometries(
-    scenario: Scenario, circle_segments: int = DEFAULT_CIRCLE_SEGMENTS, tol: float = CLEARANCE_TOL
-) -> list:
-    """The planning obstacles: each one grown by ``safety_radius + tol``, as shapely polygons."""
-    inflate = scenario.safety_radius + tol
-    return [o.to_shapely(inflate=inflate, circle_segments=circle_segments) for o in scenario.obstacles]
-
-
-def _map_key(scenario: Scenario, circle_segments: int):
-    """What the free water depends on (not start/goal), so a map and its reverse share it."""
-    return (scenario.size, scenario.obstacles, scenario.safety_radius, int(circle_segments))
-
-
-@lru_cache(maxsize=128)
-def _components(key, margin: float = 0.0) -> tuple:
-    """Connected components of the free water, oriented (shell CCW, holes CW), prepared."""
-    (w, h), obstacles, safety, segments = key
-    inflate = safety + CLEARANCE_TOL
-    geoms = [o.to_shapely(inflate=inflate, circle_segments=segments) for o in obstacles]
-    water = shapely.box(-margin, -margin, w + margin, h + margin)
-    if geoms:
-        water = water.difference(shapely.unary_union(geoms))
-    parts = shapely.get_parts(water)
-    comps = []
-    for part in parts:
-        if isinstance(part, shapely.Polygon) and not part.is_empty and part.area > 0:
-            part = orient(part, sign=1.0)
-            shapely.prepare(part)
-            comps.append(part)
-    return tuple(comps)
-
-
-def free_water(scenario: Scenario, circle_segments: int = DEFAULT_CIRCLE_SEGMENTS):
-    """The free water (a shapely Polygon or MultiPolygon) the planner works in."""
-    comps = _components(_map_key(scenario, circle_segments))
-    return shapely.MultiPolygon(comps) if len(comps) != 1 else comps[0]
-
-
-def _component_of(comps: tuple, point) -> int | None:
-    p = Point(point)
-    for i, c in enumerate(comps):
-        if c.covers(p):
-            return i
-    return None
-
-
-def path_exists(scenario: Scenario, circle_segments: int = DEFAULT_CIRCLE_SEGMENTS) -> bool:
-    """Whether start and goal lie in the same component of the free water.
-
-    This is exactly when :func:`shortest_path` succeeds, at a fraction of its cost (no
-    visibility graph), which is what validation and the generator need.
-    """
-    comps = _components(_map_key(scenario, circle_segments))
-    i = _component_of(comps, scenario.start)
-    return i is not None and comps[i].covers(Point(scenario.goal))
 
 
 # --------------------------------------------------------------------------------------
@@ -212,7 +137,7 @@ class _VisibilityGraph:
 
 @lru_cache(maxsize=128)
 def _visibility_graph(key, component: int) -> _VisibilityGraph:
-    return _VisibilityGraph(_components(key)[component])
+    return _VisibilityGraph(water_components(key)[component])
 
 
 def _polyline_length(path: np.ndarray) -> float:
@@ -226,7 +151,7 @@ def _polyline_length(path: np.ndarray) -> float:
 
 def _locate(scenario: Scenario, comps: tuple) -> int:
     """Index of the component holding start and goal, or NoPathError saying why not."""
-    i = _component_of(comps, scenario.start)
+    i = component_of(comps, scenario.start)
     if i is None:
         raise NoPathError(
             f"start {tuple(scenario.start)} is not in free water "
@@ -242,9 +167,9 @@ def _locate(scenario: Scenario, comps: tuple) -> int:
 
 @lru_cache(maxsize=1024)
 def _shortest_path_cached(scenario: Scenario, circle_segments: int, backend: str):
-    key = _map_key(scenario, circle_segments)
+    key = map_key(scenario, circle_segments)
     if backend == "visibility":
-        comps = _components(key)
+        comps = water_components(key)
         i = _locate(scenario, comps)
         length, path = _visibility_graph(key, i).query(scenario.start, scenario.goal)
     elif backend == "extremitypathfinder":
@@ -288,9 +213,9 @@ def _extremity_path(scenario: Scenario, key) -> tuple[float, np.ndarray]:
     plans in water grown by ``_EPF_MARGIN`` (< ``CLEARANCE_TOL``, so obstacles reaching the
     edge still seal it) and the waypoints are clipped back onto the water afterwards.
     """
-    from extremitypathfinder import PolygonEnvironment
+    from extremitypathfinder import PolygonEnvironment  # lazy: optional, only the cross-check backend
 
-    comps = _components(key, margin=_EPF_MARGIN)
+    comps = water_components(key, margin=_EPF_MARGIN)
     comp = comps[_locate(scenario, comps)]
     env = PolygonEnvironment()
     env.store(

@@ -15,6 +15,10 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from usv_torchrl.planning.shortest_path import shortest_path
+from usv_torchrl.scenario.free_water import NoPathError
+from usv_torchrl.scenario.render import draw_scenario
+
 __all__ = ["OUTCOME_COLORS", "plot_contact_sheet"]
 
 #: trajectory colour per outcome
@@ -54,9 +58,6 @@ def plot_contact_sheet(
     dashed grey. Each panel is titled ``labels[i]`` (default: the scenario name); the suptitle
     carries ``title`` and the success rate. Returns the PNG path.
     """
-    from usv_torchrl.planning.shortest_path import NoPathError, shortest_path
-    from usv_torchrl.scenario.render import draw_scenario
-
     scenarios = list(scenarios)
     n = len(scenarios)
     if n == 0:

@@ -6,8 +6,8 @@ through the Agg canvas), writes a PNG to ``out_path`` (parent folders created) a
 path as a :class:`pathlib.Path`.
 
 The map itself is drawn by ``usv_torchrl.scenario.render.draw_scenario(ax, scenario,
-show_reference=True)``, imported only when a map figure is made; every map function also takes
-a ``draw_map`` callable with the same signature to use instead.
+show_reference=True)``; every map function also takes a ``draw_map`` callable with the same
+signature to use instead.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from matplotlib.figure import Figure
 
 from usv_torchrl.evaluation.convergence import moving_average
 from usv_torchrl.evaluation.paths import heading_series
+from usv_torchrl.scenario.render import draw_scenario
 
 __all__ = [
     "plot_path_on_map",
@@ -55,18 +56,9 @@ def _labelled(paths, default_label: str = "path") -> dict[str, np.ndarray]:
     return {default_label: _points(paths)}
 
 
-def _default_draw_map() -> Callable:
-    try:
-        from usv_torchrl.scenario.render import draw_scenario
-    except ModuleNotFoundError as err:  # only a missing renderer module falls back
-        if err.name not in ("usv_torchrl.scenario.render", "usv_torchrl.scenario"):
-            raise
-        return _fallback_draw_map
-    return draw_scenario
-
-
 def _fallback_draw_map(ax, scenario, show_reference: bool = True) -> None:
-    """Minimal map (water bounds, obstacles, start, goal), used only without the renderer."""
+    """Minimal map (water bounds, obstacles, start, goal) of any scenario-like object: a ``draw_map``
+    that needs neither a ``Scenario`` nor the planner."""
     from matplotlib.patches import Circle as CirclePatch
     from matplotlib.patches import Polygon as PolygonPatch
     from matplotlib.patches import Rectangle
@@ -115,7 +107,7 @@ def plot_path_on_map(
     """
     fig = Figure(figsize=(6.4, 6.4))
     ax = fig.add_subplot()
-    (draw_map or _default_draw_map())(ax, scenario, show_reference=show_reference)
+    (draw_map or draw_scenario)(ax, scenario, show_reference=show_reference)
     labelled = _labelled(paths)
     for i, (label, pts) in enumerate(labelled.items()):
         last = i == len(labelled) - 1  # the last path (e.g. the plan) is drawn on top, thicker

@@ -1,24 +1,23 @@
-"""Scenarios (maps): schema, validation, YAML I/O and a seeded generator.
+"""Scenarios (maps): schema, validation, YAML I/O, the free water and a seeded generator.
 
-Drawing lives in :mod:`usv_torchrl.scenario.render` (imported on demand: matplotlib is slow
-to import) and the CLI in ``python -m usv_torchrl.scenario``.
+The free-water geometry (:mod:`usv_torchrl.scenario.free_water`: obstacles grown for the
+planner, ``path_exists``, ``NoPathError``) lives here because validation needs it; the planner
+reads it too. Drawing lives in :mod:`usv_torchrl.scenario.render` (it draws the planner's
+reference path, and matplotlib is slow to import, so it is imported on demand) and the CLI in
+``python -m usv_torchrl.scenario``.
 """
 
+from usv_torchrl.scenario.errors import ScenarioError
+from usv_torchrl.scenario.free_water import NoPathError
 from usv_torchrl.scenario.generator import GenerationError, random_scenario, random_scenarios
-from usv_torchrl.scenario.schema import (
-    OBSTACLE_KINDS,
-    Circle,
-    Obstacle,
-    Polygon,
-    Rect,
-    Scenario,
-    ScenarioError,
-)
+from usv_torchrl.scenario.schema import MAX_COORDINATE, OBSTACLE_KINDS, Circle, Obstacle, Polygon, Rect, Scenario
 
 __all__ = [
+    "MAX_COORDINATE",
     "OBSTACLE_KINDS",
     "Circle",
     "GenerationError",
+    "NoPathError",
     "Obstacle",
     "Polygon",
     "Rect",

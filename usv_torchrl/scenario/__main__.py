@@ -14,15 +14,20 @@ import argparse
 import sys
 from pathlib import Path
 
-from usv_torchrl.scenario.schema import Scenario, ScenarioError
+from usv_torchrl.cli import exit_on_user_error
+from usv_torchrl.errors import UserError
+from usv_torchrl.planning.shortest_path import shortest_path
+from usv_torchrl.scenario.errors import ScenarioError
+from usv_torchrl.scenario.schema import Scenario
 
 __all__ = ["main", "summary_line"]
+
+#: How the entry point names itself in its one-line errors.
+PROG = "usv_torchrl.scenario"
 
 
 def summary_line(path: str, scenario: Scenario) -> str:
     """One line: name, size, obstacle count by kind, reference length and detour ratio."""
-    from usv_torchrl.planning.shortest_path import shortest_path
-
     length, _ = shortest_path(scenario)
     straight = scenario.straight_line_length
     counts = scenario.obstacle_counts()
@@ -68,7 +73,7 @@ def _render(file: str, out: str | None, show_reference: bool, dpi: int) -> int:
     import matplotlib
 
     matplotlib.use("Agg")
-    from usv_torchrl.scenario.render import render_scenario
+    from usv_torchrl.scenario.render import render_scenario  # lazy: matplotlib, for render only
 
     out_path = Path(out) if out else Path(Path(file).stem + ".png")
     render_scenario(scenario, out_path, show_reference=show_reference, dpi=dpi)
@@ -90,8 +95,14 @@ def main(argv: list[str] | None = None) -> int:
     p_render.add_argument("--dpi", type=int, default=150)
     args = parser.parse_args(argv)
     if args.command == "check":
-        return _check(args.files)
-    return _render(args.file, args.output, not args.no_reference, args.dpi)
+        return _check(args.files)  # one line per invalid file, on stderr; status 1 if any
+    with exit_on_user_error(PROG):
+        try:
+            return _render(args.file, args.output, not args.no_reference, args.dpi)
+        except OSError as err:  # writing the PNG (an unreadable scenario is a ScenarioError)
+            if err.filename is None:
+                raise
+            raise UserError(f"{err.filename}: cannot write ({err.strerror or err})") from err
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 from shapely.geometry import Point
 
-from usv_torchrl.scenario.schema import Circle, Polygon, Rect, Scenario, ScenarioError
+from usv_torchrl.scenario.schema import MAX_COORDINATE, Circle, Polygon, Rect, Scenario, ScenarioError
 
 __all__ = ["GenerationError", "random_scenario", "random_scenarios", "GENERATOR_KINDS"]
 
@@ -123,6 +123,15 @@ def random_scenario(
     r_lo, r_hi = (float(v) for v in radius_range)
     if not 0.01 <= r_lo <= r_hi:
         raise ValueError(f"radius_range must satisfy 0.01 <= lo <= hi, got {radius_range!r}")
+    # Obstacles are centred in the water and reach past its edge by up to r_hi, plus 1 mm of
+    # rounding; refused here rather than by the validation of every try (which would redraw the
+    # maps that touch the bound, skewing the distribution, or fail them all after max_tries).
+    reach = max(w, h) + r_hi + 10.0**-_DECIMALS
+    if reach > MAX_COORDINATE:
+        raise ValueError(
+            f"size {size!r} with radius_range up to {r_hi:g} m puts obstacles up to {round(reach, 3)!r} m "
+            f"from the origin, beyond the simulator's precision (max {MAX_COORDINATE:g} m)"
+        )
     if clearance < 0:
         raise ValueError(f"clearance must be >= 0, got {clearance!r}")
     if max_tries < 1:

@@ -4,6 +4,9 @@
 bidirectional evaluations) can draw the map first and their own lines on top.
 :func:`render_scenario` writes a stand-alone PNG without touching pyplot's global state
 (safe in headless runs and worker processes).
+
+It draws the planner's reference path, so although it sits in ``scenario/`` (beside the map it
+draws) it is a plotting module: it imports the planner, and only plotting and the CLI import it.
 """
 
 from __future__ import annotations
@@ -16,6 +19,8 @@ import shapely
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from usv_torchrl.planning.shortest_path import shortest_path
+from usv_torchrl.scenario.free_water import NoPathError
 from usv_torchrl.scenario.schema import Circle, Polygon, Rect, Scenario
 
 __all__ = ["draw_scenario", "render_scenario"]
@@ -81,8 +86,6 @@ def draw_scenario(ax, scenario: Scenario, show_reference: bool = True):
                 label = None
     reference = None
     if show_reference:
-        from usv_torchrl.planning.shortest_path import NoPathError, shortest_path
-
         try:
             reference = shortest_path(scenario)
         except NoPathError:

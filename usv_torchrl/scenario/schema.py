@@ -39,7 +39,16 @@ from shapely.geometry import LinearRing, Point
 from shapely.geometry import Polygon as ShapelyPolygon
 from shapely.validation import explain_validity
 
+from usv_torchrl.scenario.errors import ScenarioError
+from usv_torchrl.scenario.free_water import (
+    DEFAULT_CIRCLE_SEGMENTS,
+    NoPathError,
+    obstacle_geometries,
+    path_exists,
+)
+
 __all__ = [
+    "MAX_COORDINATE",
     "Circle",
     "Rect",
     "Polygon",
@@ -52,24 +61,17 @@ __all__ = [
 
 Point2 = tuple[float, float]
 
-#: Number of sides of the circumscribed polygon that stands in for a circle in the planner.
-DEFAULT_CIRCLE_SEGMENTS = 32
-
-
-class ScenarioError(ValueError):
-    """An invalid scenario. ``str(err)`` reads ``"<source>: <field>: <problem>"``.
-
-    ``source`` (the file, or ``"<dict>"``), ``field`` (e.g. ``"obstacles[3].circle.radius"``,
-    or None for problems with the file as a whole) and ``problem`` are kept as attributes so
-    that callers can re-format the message.
-    """
-
-    def __init__(self, problem: str, source: str | None = None, field: str | None = None):
-        self.problem = problem
-        self.source = source
-        self.field = field
-        parts = [p for p in (source, field) if p]
-        super().__init__(": ".join([*parts, problem]))
+#: Largest coordinate (m) a scenario may hold: the size, and every obstacle point (a circle: centre
+#: +- radius) within [-MAX_COORDINATE, MAX_COORDINATE]; start and goal lie on the water, so within it
+#: too. Why: the simulator (``usv_torchrl.envs``) keeps positions and obstacles in float32, in the map's
+#: own coordinates (no origin is subtracted), and every step adds a 0.1-1 m displacement to the
+#: position, which float32 rounds to its spacing there: at 5e6 m the spacing is 0.5 m (a 0.707 m step
+#: becomes 0.5 m), at 1e9 m a boat at full throttle does not move. The rule: float32's spacing stays
+#: <= 1 mm (so one rounding errs <= 0.5 mm) on every magnitude the simulator forms from two scenario
+#: coordinates (a difference, a boat one step past the edge), which stay below 2 * MAX_COORDINATE:
+#: np.spacing(np.float32(x)) is 2**-10 m = 0.98 mm for 2**13 <= x < 2**14 and 2 mm from 2**14 on.
+#: The factor 2 is the margin; 8192 m is 400 times the paper's maps.
+MAX_COORDINATE = 8192.0  # 2**13
 
 
 # --------------------------------------------------------------------------------------
@@ -84,6 +86,20 @@ def _fmt(x: float) -> str:
 
 def _fmt_pt(p) -> str:
     return f"({_fmt(p[0])}, {_fmt(p[1])})"
+
+
+def _fmt_exact(x: float) -> str:
+    """Like :func:`_fmt`, but exact where ``:g`` would round (8192.000000000002 is not 8192)."""
+    short = _fmt(x)
+    return short if float(short) == x else repr(x)
+
+
+def _precision_problem(x: float, axis: str | None = None) -> str:
+    """The message for a coordinate beyond :data:`MAX_COORDINATE` (``axis``: of an obstacle point)."""
+    if axis is None:
+        return f"{_fmt_exact(x)} m is beyond the simulator's precision (max {_fmt(MAX_COORDINATE)} m)"
+    return (f"reaches {axis} = {_fmt_exact(x)} m, beyond the simulator's precision "
+            f"(max |{axis}| {_fmt(MAX_COORDINATE)} m)")
 
 
 def _as_point(p) -> Point2:
@@ -175,6 +191,16 @@ class Polygon:
 
 Obstacle = Union[Circle, Rect, Polygon]
 OBSTACLE_KINDS: dict[str, type] = {"circle": Circle, "rect": Rect, "polygon": Polygon}
+
+
+def _obstacle_reach(o: Obstacle) -> tuple[str, float]:
+    """The axis and the coordinate of ``o`` farthest from the origin (a circle: centre +- radius)."""
+    if isinstance(o, Circle):
+        (cx, cy), r = o.center, o.radius
+        pts = [(cx - r, cy), (cx + r, cy), (cx, cy - r), (cx, cy + r)]
+    else:
+        pts = [o.min, o.max] if isinstance(o, Rect) else list(o.vertices)
+    return max(((name, p[axis]) for p in pts for axis, name in ((0, "x"), (1, "y"))), key=lambda t: abs(t[1]))
 
 
 # --------------------------------------------------------------------------------------
@@ -489,6 +515,8 @@ class Scenario:
         for axis, label in ((0, "size[0]"), (1, "size[1]")):
             if size[axis] <= 0.0:
                 p.fail(label, f"must be > 0, got {_fmt(size[axis])}")
+            if size[axis] > MAX_COORDINATE:
+                p.fail(label, _precision_problem(size[axis]))
         start = p.point(d["start"], "start")
         goal = p.point(d["goal"], "goal")
         goal_radius = p.positive(d["goal_radius"], "goal_radius") if "goal_radius" in d else 0.5
@@ -536,12 +564,19 @@ class Scenario:
         inflation by ``safety_radius`` plus the planner's tolerance), so anything accepted
         here is something the planner can solve: no disagreement between the two.
         """
-        from usv_torchrl.planning.shortest_path import NoPathError, obstacle_geometries, path_exists
-
         p = _Parser(source)
         w, h = self.size
         if w <= 0 or h <= 0:
             p.fail("size", f"must be > 0, got {list(self.size)}")
+        # Coordinates float32 holds to 1 mm (MAX_COORDINATE); start and goal are checked to lie
+        # on the water below, so bounding the size bounds them.
+        for axis in (0, 1):
+            if self.size[axis] > MAX_COORDINATE:
+                p.fail(f"size[{axis}]", _precision_problem(self.size[axis]))
+        for i, o in enumerate(self.obstacles):
+            axis, reach = _obstacle_reach(o)
+            if abs(reach) > MAX_COORDINATE:
+                p.fail(f"obstacles[{i}].{o.kind}", _precision_problem(reach, axis))
         if self.goal_radius <= 0:
             p.fail("goal_radius", f"must be > 0, got {_fmt(self.goal_radius)}")
         if self.safety_radius < 0:

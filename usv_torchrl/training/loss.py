@@ -33,18 +33,22 @@ from torch import nn
 from torchrl.data import TensorDictPrioritizedReplayBuffer
 from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators
 
+from usv_torchrl.errors import ConfigError
 from usv_torchrl.training.replay import PRIORITY_KEY
 
-__all__ = ["make_loss_module", "make_optimizers", "make_target_updater", "update_step"]
+__all__ = [
+    "build_loss_module", "build_optimizers", "build_target_updater", "optimizer_parameters",
+    "trainable_parameters", "update_step",
+]
 
 
-def make_loss_module(
+def build_loss_module(
     actor: TensorDictModuleBase,
     critic: TensorDictModuleBase,
     gamma: float,
     loss_function: str = "l2",
 ) -> DDPGLoss:
-    """DDPG loss with target actor and target critic and a TD(0) target ``r + gamma (1 - terminated) Q'(s', pi'(s'))``.
+    """DDPG loss with target actor and critic, TD(0) target ``r + gamma (1 - terminated) Q'(s', pi'(s'))``.
 
     The loss module holds the online parameters by reference (training it
     trains ``actor`` and ``critic``) and its own target copies
@@ -52,9 +56,9 @@ def make_loss_module(
     initialised equal to the online ones.
     """
     if loss_function not in ("l2", "l1", "smooth_l1"):
-        raise ValueError(f"algo.loss_function: expected 'l2', 'l1' or 'smooth_l1', got {loss_function!r}")
+        raise ConfigError(f"algo.loss_function: expected 'l2', 'l1' or 'smooth_l1', got {loss_function!r}")
     if not 0.0 <= gamma <= 1.0:
-        raise ValueError(f"algo.gamma must be in [0, 1], got {gamma}")
+        raise ConfigError(f"algo.gamma must be in [0, 1], got {gamma}")
     loss = DDPGLoss(
         actor,
         critic,
@@ -69,20 +73,20 @@ def make_loss_module(
     return loss
 
 
-def make_target_updater(loss: DDPGLoss, tau: float) -> SoftUpdate:
+def build_target_updater(loss: DDPGLoss, tau: float) -> SoftUpdate:
     """Polyak averaging ``target <- (1 - tau) * target + tau * online``, applied by ``updater.step()``."""
     if not 0.0 < tau <= 1.0:
-        raise ValueError(f"algo.tau must be in (0, 1], got {tau}")
+        raise ConfigError(f"algo.tau must be in (0, 1], got {tau}")
     return SoftUpdate(loss, tau=float(tau))
 
 
-def _trainable(params) -> list[nn.Parameter]:
-    # The TensorDictParams also hold buffers (TanhModule's action_low/high):
-    # keep only the parameters that get gradients.
+def trainable_parameters(params) -> list[nn.Parameter]:
+    """The parameters of a loss module's ``TensorDictParams`` that get gradients: what an optimizer
+    steps (the params also hold buffers, e.g. TanhModule's action_low/high)."""
     return [p for p in params.values(True, True) if isinstance(p, nn.Parameter) and p.requires_grad]
 
 
-def make_optimizers(
+def build_optimizers(
     loss: DDPGLoss,
     actor_lr: float,
     critic_lr: float,
@@ -92,8 +96,8 @@ def make_optimizers(
 
     The target copies are not optimized (they only follow by soft update).
     """
-    actor_params = _trainable(loss.actor_network_params)
-    critic_params = _trainable(loss.value_network_params)
+    actor_params = trainable_parameters(loss.actor_network_params)
+    critic_params = trainable_parameters(loss.value_network_params)
     actor_ids = {id(p) for p in actor_params}
     if any(id(p) in actor_ids for p in critic_params):
         raise ValueError("the actor and the critic share parameters; DDPG here expects separate networks")
@@ -102,7 +106,8 @@ def make_optimizers(
     return actor_opt, critic_opt
 
 
-def _params_of(opt: torch.optim.Optimizer) -> list[torch.Tensor]:
+def optimizer_parameters(opt: torch.optim.Optimizer) -> list[torch.Tensor]:
+    """Every parameter ``opt`` steps (all its groups), e.g. for gradient-norm clipping."""
     return [p for group in opt.param_groups for p in group["params"]]
 
 
@@ -145,8 +150,8 @@ def update_step(
 
     metrics: dict[str, float] = {}
     if max_grad_norm is not None:
-        gn_actor = nn.utils.clip_grad_norm_(_params_of(actor_opt), float(max_grad_norm))
-        gn_critic = nn.utils.clip_grad_norm_(_params_of(critic_opt), float(max_grad_norm))
+        gn_actor = nn.utils.clip_grad_norm_(optimizer_parameters(actor_opt), float(max_grad_norm))
+        gn_critic = nn.utils.clip_grad_norm_(optimizer_parameters(critic_opt), float(max_grad_norm))
         metrics["grad_norm_actor"] = float(gn_actor)
         metrics["grad_norm_critic"] = float(gn_critic)
     if step_actor:

@@ -18,6 +18,7 @@ import math
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
+from usv_torchrl.errors import ConfigError
 from usv_torchrl.scenario import Scenario, ScenarioError
 from usv_torchrl.scenario.generator import GENERATOR_KINDS, random_scenarios
 
@@ -103,9 +104,9 @@ def curriculum_limit(pool_size: int, progress: float, start_fraction: float, ram
     the run; ``start_fraction = 1`` switches the curriculum off.
     """
     if not 0.0 < start_fraction <= 1.0:
-        raise ValueError(f"curriculum.start_fraction must lie in (0, 1], got {start_fraction!r}")
+        raise ConfigError(f"curriculum.start_fraction must lie in (0, 1], got {start_fraction!r}")
     if not ramp > 0.0:
-        raise ValueError(f"curriculum.ramp must be > 0, got {ramp!r}")
+        raise ConfigError(f"curriculum.ramp must be > 0, got {ramp!r}")
     t = min(1.0, max(0.0, float(progress)) / ramp)
     fraction = start_fraction + (1.0 - start_fraction) * t
     return max(1, min(pool_size, math.ceil(fraction * pool_size - 1e-9)))  # 0.6 * 100 is 60.000...01

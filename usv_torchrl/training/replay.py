@@ -12,7 +12,7 @@ and every importance weight is 1.
 
 Usage::
 
-    rb = make_replay_buffer(100_000, 256, alpha=0.6, beta=0.4, eps=1e-6)
+    rb = build_replay_buffer(100_000, 256, alpha=0.6, beta=0.4, eps=1e-6)
     rb.extend(collector_batch.reshape(-1))   # [N_env, T] -> N_env * T transitions
     batch = rb.sample()                      # has "index" and "priority_weight"
 """
@@ -22,15 +22,15 @@ from __future__ import annotations
 import torch
 from torchrl.data import LazyMemmapStorage, LazyTensorStorage, TensorDictPrioritizedReplayBuffer
 
-__all__ = ["PRIORITY_KEY", "anneal_beta", "make_replay_buffer"]
+__all__ = ["PRIORITY_KEY", "anneal_beta", "build_replay_buffer"]
 
 #: The key holding the per-sample priority |delta| (DDPGLoss's own "td_error" is delta^2).
 PRIORITY_KEY = "td_abs_error"
 
 
-def make_replay_buffer(
+def build_replay_buffer(
     size: int,
-    batch_size: int,
+    batch_size: int | None,
     alpha: float,
     beta: float,
     eps: float,
@@ -42,7 +42,7 @@ def make_replay_buffer(
 
     Args:
         size: capacity in transitions (oldest overwritten first).
-        batch_size: default ``sample()`` size.
+        batch_size: default ``sample()`` size; ``None``: every ``sample(n)`` names its size.
         alpha: prioritization exponent (0: uniform).
         beta: initial importance-sampling exponent (anneal with :func:`anneal_beta`).
         eps: added to every priority so no transition has zero probability.
@@ -54,7 +54,7 @@ def make_replay_buffer(
         scratch_dir: if given, store the transitions in memory-mapped files in
             this folder (``LazyMemmapStorage``) instead of RAM / device memory.
     """
-    if size <= 0 or batch_size <= 0:
+    if size <= 0 or (batch_size is not None and batch_size <= 0):
         raise ValueError(f"replay buffer size and batch_size must be > 0, got {size}, {batch_size}")
     if alpha < 0 or beta < 0 or eps < 0:
         raise ValueError(f"replay alpha, beta and eps must be >= 0, got {alpha}, {beta}, {eps}")
@@ -68,7 +68,7 @@ def make_replay_buffer(
         eps=float(eps),
         storage=storage,
         priority_key=PRIORITY_KEY,
-        batch_size=int(batch_size),
+        batch_size=None if batch_size is None else int(batch_size),
         prefetch=prefetch,
     )
 

@@ -26,7 +26,7 @@ from tensordict.nn import TensorDictModuleBase
 from usv_torchrl.envs.kinematics import KinematicLimits, wrap_angle
 from usv_torchrl.planning.route import Routes, planned_paths
 
-__all__ = ["PathFollowerPolicy", "planned_paths"]
+__all__ = ["PathFollowerPolicy"]
 
 
 class PathFollowerPolicy(TensorDictModuleBase):

@@ -39,7 +39,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from usv_torchrl.envs.kinematics import KinematicLimits
-from usv_torchrl.envs.usv_env import OBSERVATION_FIELDS, OBSTACLE_FIELDS, USVEnv
+from usv_torchrl.envs.usv_env import OBSERVATION_FIELDS, OBSTACLE_FIELDS, USVEnv, USVEnvConfig
 
 __all__ = ["PotentialFieldPolicy", "ROUTE_GUIDED_GAINS"]
 
@@ -65,7 +65,7 @@ class PotentialFieldPolicy(TensorDictModuleBase):
     Args:
         k: obstacle slots in the observation (the env's ``k_nearest``; ``env.k``).
         obs_scale: the env's ``obs_scale`` (distances in the observation are divided by it).
-        limits: the env's kinematic limits (default ``KinematicLimits()``).
+        limits: the env's kinematic limits (default: those of ``USVEnvConfig()``).
         attractive_gain: magnitude of the (constant, unit-direction) pull toward the goal.
         repulsive_gain: Khatib gain of the obstacle repulsion ``gain * (1/d - 1/d0) / d^2``.
         influence_distance: ``d0`` of the obstacles: farther than this (clearance, m), no push.
@@ -132,7 +132,7 @@ class PotentialFieldPolicy(TensorDictModuleBase):
             raise ValueError(f"min_speed_fraction must lie in [0, 1], got {min_speed_fraction!r}")
         self.k = k
         self.obs_scale = float(obs_scale)
-        self.limits = limits if limits is not None else KinematicLimits()
+        self.limits = limits if limits is not None else USVEnvConfig().kinematics
         self.attractive_gain = float(attractive_gain)
         self.repulsive_gain = float(repulsive_gain)
         self.influence_distance = float(influence_distance)
@@ -205,7 +205,8 @@ class PotentialFieldPolicy(TensorDictModuleBase):
 
         # PD on the heading, in units of the angular acceleration limit.
         omega = omega_frac * lim.max_angular_velocity
-        steer = (self.heading_gain * error / lim.dt - self.damping_gain * omega) / (lim.max_angular_acceleration * lim.dt)
+        steer = ((self.heading_gain * error / lim.dt - self.damping_gain * omega)
+                 / (lim.max_angular_acceleration * lim.dt))
 
         # Target speed: slow while turning and near what lies ahead (tighter turning circle).
         align = error.cos().clamp_min(0.0)

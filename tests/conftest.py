@@ -1,0 +1,29 @@
+"""Shared test fixtures and settings.
+
+* Every test runs torch with one thread: small batched ops gain nothing from a second one, and on
+  a loaded 2-core machine every parallel region (torch.max/min with a dim, even on 10 elements)
+  can wait a scheduler time slice (~8 ms) for the other thread.
+* ``TINY_RUN``: the overrides that make a training run take seconds (4 boats per collector,
+  30-step episodes, 32-unit networks); a test adds its own run length, evaluation interval and
+  logger. Import it with ``from conftest import TINY_RUN``.
+* ``@pytest.mark.e2e``: whole training runs and CLI subprocesses; ``pytest -m "not e2e"`` is the
+  fast loop.
+"""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+TINY_RUN = (
+    "env.num_envs=4", "env.steps_per_batch=4", "env.max_steps=30", "algo.warmup_frames=64", "algo.batch_size=32",
+    "algo.actor_hidden=[32,32]", "algo.critic_hidden=[32,32]", "progress=false", "threads=1",
+)
+
+
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
