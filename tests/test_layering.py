@@ -36,9 +36,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("envs", ("usv_torchrl.envs",)),
     # Policies that read the observation layout (potential field, path follower) and the networks.
     ("controllers/agents", ("usv_torchrl.controllers", "usv_torchrl.agents")),
-    # The loss and the replay buffer live in training/ but are what the learners are built from.
-    ("learner parts", ("usv_torchrl.training.loss", "usv_torchrl.training.replay")),
-    ("algorithms", ("usv_torchrl.algorithms",)),
+    ("algorithms", ("usv_torchrl.algorithms",)),  # the learner families, their losses and buffer
     # The Hydra schema (it registers every family's schema), the factories, the loop, checkpoints.
     ("training", ("usv_torchrl.training", "usv_torchrl.config")),
     # Evaluation and its figures import each other (figures of metrics; a periodic evaluation

@@ -1,4 +1,4 @@
-"""Prioritized replay (usv_torchrl.training.replay) and the DDPG update (usv_torchrl.training.loss)."""
+"""Prioritized replay (usv_torchrl.algorithms.replay) and the DDPG update (usv_torchrl.algorithms.loss)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ from tensordict import TensorDict
 from torchrl.data import Bounded
 
 from usv_torchrl.agents import build_ddpg_agent
-from usv_torchrl.training.loss import build_loss_module, build_optimizers, build_target_updater, update_step
-from usv_torchrl.training.replay import PRIORITY_KEY, anneal_beta, build_replay_buffer
+from usv_torchrl.algorithms.loss import build_loss_module, build_optimizers, build_target_updater, update_step
+from usv_torchrl.algorithms.replay import PRIORITY_KEY, anneal_beta, build_replay_buffer
 
 OBS_DIM = 4
 GAMMA = 0.9

@@ -21,8 +21,8 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.data import TensorDictPrioritizedReplayBuffer
 
 from usv_torchrl.agents.exploration import build_exploration_policy, get_noise_module
+from usv_torchrl.algorithms.replay import anneal_beta
 from usv_torchrl.envs.usv_env import USVEnv
-from usv_torchrl.training.replay import anneal_beta
 
 __all__ = ["ActionNoiseMixin", "ActorCriticAlgoConfig", "AlgoConfig", "Algorithm", "NoiseConfig", "PERConfig"]
 

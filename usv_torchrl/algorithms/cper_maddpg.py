@@ -44,9 +44,9 @@ from torchrl.objectives import LossModule, SoftUpdate
 from usv_torchrl.agents import build_ddpg_agent
 from usv_torchrl.agents.networks import get_activation
 from usv_torchrl.algorithms.base import ActionNoiseMixin, ActorCriticAlgoConfig, Algorithm
+from usv_torchrl.algorithms.loss import optimizer_parameters, trainable_parameters
+from usv_torchrl.algorithms.replay import PRIORITY_KEY, build_replay_buffer
 from usv_torchrl.errors import ConfigError
-from usv_torchrl.training.loss import optimizer_parameters, trainable_parameters
-from usv_torchrl.training.replay import PRIORITY_KEY, build_replay_buffer
 
 __all__ = [
     "AGENTS", "CPERAlgoConfig", "CPERConfig", "CPERMADDPGAlgorithm", "DirectionalActor", "MADDPGLoss",

@@ -22,10 +22,10 @@ from usv_torchrl.agents import build_ddpg_agent
 from usv_torchrl.agents.residual import ResidualActor, build_residual_actor
 from usv_torchrl.algorithms.base import ActionNoiseMixin, ActorCriticAlgoConfig, Algorithm
 from usv_torchrl.algorithms.imitation import EXPERT_KEY, Imitation, ImitationConfig
+from usv_torchrl.algorithms.loss import build_loss_module, build_optimizers, build_target_updater, update_step
+from usv_torchrl.algorithms.replay import build_replay_buffer
 from usv_torchrl.envs.usv_env import OBSERVATION_FIELDS, OBSTACLE_FIELDS, USVEnvConfig
 from usv_torchrl.errors import ConfigError
-from usv_torchrl.training.loss import build_loss_module, build_optimizers, build_target_updater, update_step
-from usv_torchrl.training.replay import build_replay_buffer
 
 __all__ = [
     "DDPGAlgoConfig", "DDPGAlgorithm", "OffPolicyActorCritic", "ResidualConfig", "TD3Config",

@@ -18,7 +18,7 @@ Modules (all TorchRL):
   network after every gradient step (the same target-update rule as the DDPG family, so the
   comparison differs in the learner only), Adam with ``algo.dqn.lr``.
 
-Replay is the prioritized buffer of ``training/replay.py`` (the preset sets ``algo.per.alpha = 0``:
+Replay is the prioritized buffer of ``algorithms/replay.py`` (the preset sets ``algo.per.alpha = 0``:
 uniform). With ``alpha > 0`` the priority written back is |TD error|: DQNLoss writes the *squared*
 error ``(pred - target)^2`` into its ``td_error`` key (torchrl 0.15 ``objectives/dqn.py``), so it
 is square-rooted into the buffer's ``td_abs_error`` key, as the DDPG family does.
@@ -46,9 +46,9 @@ from torchrl.objectives import DQNLoss, SoftUpdate, ValueEstimators
 
 from usv_torchrl.agents.networks import get_activation
 from usv_torchrl.algorithms.base import AlgoConfig, Algorithm
+from usv_torchrl.algorithms.loss import optimizer_parameters
+from usv_torchrl.algorithms.replay import PRIORITY_KEY, build_replay_buffer
 from usv_torchrl.errors import ConfigError
-from usv_torchrl.training.loss import optimizer_parameters
-from usv_torchrl.training.replay import PRIORITY_KEY, build_replay_buffer
 
 __all__ = ["ACTION_INDEX", "DQNAlgoConfig", "DQNAlgorithm", "DQNConfig", "IndexToAction", "action_grid",
            "build_dqn_actor"]

@@ -24,9 +24,9 @@ from torchrl.data import Bounded
 from torchrl.objectives import SoftUpdate, TD3Loss, ValueEstimators
 
 from usv_torchrl.algorithms.ddpg import DDPGAlgoConfig, OffPolicyActorCritic
+from usv_torchrl.algorithms.loss import optimizer_parameters, trainable_parameters
+from usv_torchrl.algorithms.replay import PRIORITY_KEY
 from usv_torchrl.errors import ConfigError
-from usv_torchrl.training.loss import optimizer_parameters, trainable_parameters
-from usv_torchrl.training.replay import PRIORITY_KEY
 
 __all__ = ["TD3Algorithm", "build_td3_loss"]
 

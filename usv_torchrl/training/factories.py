@@ -2,13 +2,13 @@
 
 In the style of TorchRL's ``sota-implementations/ddpg/utils.py``: each ``make_*`` here reads the
 config (``cfg``) and calls the ``build_*`` function that takes plain arguments
-(``usv_torchrl.agents``, ``usv_torchrl.training.replay``, ``usv_torchrl.training.loss``). The
+(``usv_torchrl.agents``, ``usv_torchrl.algorithms.replay``, ``usv_torchrl.algorithms.loss``). The
 pieces of one DDPG step, on 4 boats per collector (``tests/test_replay_loss.py`` runs this)::
 
     >>> from usv_torchrl.training.factories import (
     ...     load_config, load_scenario, make_collectors, make_ddpg_agent, make_environment, make_exploration,
     ...     make_loss_module, make_optimizer, make_replay_buffer)
-    >>> from usv_torchrl.training.loss import update_step
+    >>> from usv_torchrl.algorithms.loss import update_step
     >>> cfg = load_config(overrides=["env.num_envs=4", "env.steps_per_batch=4", "algo.warmup_frames=0"])
     >>> scenario = load_scenario(cfg)  # conf/scenario/paper_20x20.yaml
     >>> envs = [make_environment(cfg, scenario, direction=d) for d in ("forward", "backward")]
@@ -38,14 +38,14 @@ from omegaconf import DictConfig, OmegaConf
 from torchrl.collectors import Collector
 
 from usv_torchrl.agents import build_ddpg_agent, build_exploration_policy
+from usv_torchrl.algorithms.loss import build_loss_module, build_optimizers, build_target_updater
+from usv_torchrl.algorithms.replay import build_replay_buffer
 from usv_torchrl.config import env_options, register_configs
 from usv_torchrl.envs.usv_env import USVEnv
 from usv_torchrl.errors import ConfigError
 from usv_torchrl.resources import conf_dir
 from usv_torchrl.scenario import Scenario
-from usv_torchrl.training.loss import build_loss_module, build_optimizers, build_target_updater
 from usv_torchrl.training.map_pool import generator_config, is_generated, map_pool, validation_maps
-from usv_torchrl.training.replay import build_replay_buffer
 
 CONF_DIR = conf_dir()
 DIRECTIONS = ("forward", "backward")

@@ -33,8 +33,8 @@ from torch import nn
 from torchrl.data import TensorDictPrioritizedReplayBuffer
 from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators
 
+from usv_torchrl.algorithms.replay import PRIORITY_KEY
 from usv_torchrl.errors import ConfigError
-from usv_torchrl.training.replay import PRIORITY_KEY
 
 __all__ = [
     "build_loss_module", "build_optimizers", "build_target_updater", "optimizer_parameters",

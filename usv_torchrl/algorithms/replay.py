@@ -1,7 +1,7 @@
 """Prioritized experience replay (the paper's Eq. 10-11) on TorchRL's ``TensorDictPrioritizedReplayBuffer``.
 
 Sampling probability ``P(i) = (p_i + eps)^alpha / sum_j (p_j + eps)^alpha`` with
-priority ``p_i = |delta_i|`` (written by :func:`usv_torchrl.training.loss.update_step`
+priority ``p_i = |delta_i|`` (written by :func:`usv_torchrl.algorithms.loss.update_step`
 under the key ``"td_abs_error"``), importance weight
 ``w_i = (P(i) / min_j P(j))^-beta`` (so ``max w = 1``), returned in each sample as
 ``"priority_weight"`` next to the storage ``"index"``. New transitions get the
