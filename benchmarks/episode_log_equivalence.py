@@ -7,8 +7,9 @@
     # this checkout, same command, then the comparison:
     python benchmarks/episode_log_equivalence.py --reference /tmp/reference/episodes.csv -- seed=0 episodes=200
 
-``evals.csv`` beside the reference is compared as well. Every column but the wall-clock ones must
-be equal as text, row by row (bit for bit for the same seed). Prints the number of rows compared
+``evals.csv`` beside the reference is compared as well. Every column of the reference but the
+wall-clock ones must be equal as text, row by row (bit for bit for the same seed); columns the run
+adds are listed, not compared. Prints the number of rows compared
 and the first differing cells; exits 1 on a difference.
 """
 
@@ -31,12 +32,14 @@ def read_rows(path: Path) -> list[dict[str, str]]:
 
 
 def differences(reference: list[dict[str, str]], candidate: list[dict[str, str]], limit: int = 10) -> list[str]:
-    """Human-readable differences (header, row count, first differing cells), wall clock aside."""
+    """Human-readable differences (missing columns, row count, first differing cells), wall clock
+    aside. Columns the candidate adds are not differences (a deliberate new column)."""
     out: list[str] = []
     ref_cols = [c for c in (reference[0] if reference else {}) if c not in WALL_CLOCK]
     cand_cols = [c for c in (candidate[0] if candidate else {}) if c not in WALL_CLOCK]
-    if ref_cols != cand_cols:
-        out.append(f"columns differ: reference {ref_cols} vs {cand_cols}")
+    missing = [c for c in ref_cols if c not in cand_cols]
+    if missing:
+        out.append(f"columns missing from the run: {missing}")
         return out
     if len(reference) != len(candidate):
         out.append(f"row count differs: reference {len(reference)} vs {len(candidate)}")
@@ -47,6 +50,11 @@ def differences(reference: list[dict[str, str]], candidate: list[dict[str, str]]
                 if len(out) >= limit:
                     return out
     return out
+
+
+def added_columns(reference: list[dict[str, str]], candidate: list[dict[str, str]]) -> list[str]:
+    ref_cols = set(reference[0] if reference else {})
+    return [c for c in (candidate[0] if candidate else {}) if c not in ref_cols]
 
 
 def main() -> None:
@@ -76,8 +84,10 @@ def main() -> None:
             continue
         reference, candidate = read_rows(ref_path), read_rows(run_dir / name)
         diffs += [f"{name}: {d}" for d in differences(reference, candidate)]
+        added = added_columns(reference, candidate)
         print(f"{name}: rows compared: {min(len(reference), len(candidate))} "
-              f"(reference {len(reference)}, run {len(candidate)})")
+              f"(reference {len(reference)}, run {len(candidate)})"
+              + (f"; columns new in the run (not compared): {added}" if added else ""))
     if diffs:
         print("DIFFERENT:\n  " + "\n  ".join(diffs))
         raise SystemExit(1)

@@ -49,7 +49,7 @@ def test_ddpg_baseline_trains(tmp_path):
     cfg = load_config(overrides=["algo=ddpg", f"run_dir={tmp_path}", *TINY])
     result = train(cfg)
     assert result["algo"] == "ddpg"
-    assert result["mode"] in ("joined", "forward", "failed")
+    assert result["mode"] in ("joined", "forward", "backward", "failed")
     header = (tmp_path / "episodes.csv").read_text().splitlines()[0].split(",")
     lines = (tmp_path / "episodes.csv").read_text().splitlines()[1:]
     rows = [dict(zip(header, line.split(","))) for line in lines]

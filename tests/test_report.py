@@ -19,14 +19,16 @@ TINY = [*TINY_RUN, "episodes=8", "eval.interval_episodes=4", "logger=none"]
 
 # (algo, seed) -> eval.json numbers
 EVALS = {
-    ("improved_ddpg", 0): dict(success=True, path_length=28.0, path_ratio=1.02, max_heading_change_deg=10.0,
-                               mean_heading_change_deg=2.0, wall_time=100.0, conv=40, solved=50),
-    ("improved_ddpg", 1): dict(success=True, path_length=30.0, path_ratio=1.10, max_heading_change_deg=14.0,
-                               mean_heading_change_deg=3.0, wall_time=120.0, conv=60, solved=None),
-    ("ddpg", 0): dict(success=True, path_length=33.0, path_ratio=1.20, max_heading_change_deg=20.0,
-                      mean_heading_change_deg=5.0, wall_time=80.0, conv=None, solved=None),
-    ("ddpg", 1): dict(success=False, path_length=None, path_ratio=None, max_heading_change_deg=30.0,
-                      mean_heading_change_deg=9.0, wall_time=90.0, conv=None, solved=None),
+    ("improved_ddpg", 0): dict(success=True, forward_success=True, path_length=28.0, path_ratio=1.02,
+                               max_heading_change_deg=10.0, mean_heading_change_deg=2.0, wall_time=100.0,
+                               conv=40, solved=50),
+    ("improved_ddpg", 1): dict(success=True, forward_success=False, path_length=30.0, path_ratio=1.10,
+                               max_heading_change_deg=14.0, mean_heading_change_deg=3.0, wall_time=120.0,
+                               conv=60, solved=None),
+    ("ddpg", 0): dict(success=True, forward_success=False, path_length=33.0, path_ratio=1.20,
+                      max_heading_change_deg=20.0, mean_heading_change_deg=5.0, wall_time=80.0, conv=None, solved=None),
+    ("ddpg", 1): dict(success=False, forward_success=False, path_length=None, path_ratio=None,
+                      max_heading_change_deg=30.0, mean_heading_change_deg=9.0, wall_time=90.0, conv=None, solved=None),
 }
 
 
@@ -98,7 +100,14 @@ def test_table_rows_are_mean_and_sample_std_over_seeds(multirun, tmp_path):
     assert float(csv_rows["Improved DDPG"]["path_length_mean"]) == pytest.approx(29.0)
     assert csv_rows["DDPG (original)"]["path_length_std"] == ""
     md = (out / "report.md").read_text()
-    assert "| Improved DDPG | paper_20x20 | 2 (+1 failed) | 1.00 ± 0.00 | 29.00 ± 1.41 |" in md
+    assert "| Improved DDPG | paper_20x20 | 2 (+1 failed) | 1.00 ± 0.00 | 0.50 ± 0.71 | 29.00 ± 1.41 |" in md
+    # Two seeds (28, 30 m): a bootstrap resample's mean is 28, 29 or 30 with chances 1/4, 1/2, 1/4,
+    # so the 2.5% and 97.5% quantiles are the two values themselves.
+    imp = csv_rows["Improved DDPG"]
+    assert (float(imp["path_length_ci_low"]), float(imp["path_length_ci_high"])) == (28.0, 30.0)
+    assert imp["path_length_values"] == "28 30" and imp["forward_success_rate_values"] == "1 0"
+    assert csv_rows["DDPG (original)"]["path_length_ci_low"] == ""  # one value: no interval
+    assert "  - path length (m): 28 30 [28.00, 30.00]" in md
     assert "33.00 (1/2)" in md
 
 

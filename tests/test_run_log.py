@@ -146,3 +146,27 @@ def test_a_config_saved_before_direction_left_the_schema_resumes_as_it_ran():
     assert "direction" not in new.env and new.env.shaping_gamma == 0.9  # what the envs were built with
     current = OmegaConf.create({"algo": {"gamma": 0.9}, "env": {"shaping_gamma": 0.5}})
     assert _current_layout(current).env.shaping_gamma == 0.5  # a current config is left as it is
+
+
+def test_best_evaluation_ranks_the_forward_boat_alone_then_its_path():
+    from usv_torchrl.training.schedule import BestEvaluation
+
+    score = BestEvaluation.score_of
+    assert score({"forward_outcome": "timeout", "forward_path_ratio": None}) == (0.0, -math.inf)
+    assert score({"forward_outcome": "success", "forward_path_ratio": 1.05}) == (1.0, -1.05)
+    assert score({"success_rate": 0.9, "median_path_ratio": 1.1}) == (0.9, -1.1)
+    best, c = BestEvaluation(), Counters(frames=100, train_episodes=10)
+    assert best.offer({"forward_outcome": "collision"}, c)  # the first evaluation is the best so far
+    c.frames, c.train_episodes = 200, 20
+    assert best.offer({"forward_outcome": "success", "forward_path_ratio": 1.2}, c)
+    c.frames = 300
+    assert not best.offer({"forward_outcome": "success", "forward_path_ratio": 1.2}, c)  # a tie keeps the first
+    assert not best.offer({"forward_outcome": "timeout"}, c)
+    c.frames = 400
+    assert best.offer({"forward_outcome": "success", "forward_path_ratio": 1.1}, c)
+    assert (best.frames, best.score) == (400, (1.0, -1.1))
+    again = BestEvaluation()
+    again.load_state_dict(best.state_dict())
+    assert again == best
+    again.load_state_dict(None)  # a checkpoint from before best.pt existed
+    assert again.score is None

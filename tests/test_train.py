@@ -52,7 +52,7 @@ EPISODE_HEADER = (
     + [f"term_{k}" for k in REWARD_TERMS]
     + ["frames", "updates", "wall_time"]
 )
-MODES = ("joined", "forward", "failed")
+MODES = ("joined", "forward", "backward", "failed")
 FIGURES = ("path", "returns", "steering_distance", "xy_per_step")
 CLI_ENV = os.environ | {"CI": "true", "OMP_NUM_THREADS": "1"}
 
@@ -144,6 +144,24 @@ def test_run_directory_holds_every_output(run):
     assert state["counters"]["frames"] == final["frames"]
     assert state["counters"]["updates"] == final["updates"]
     assert state["counters"]["train_episodes"] == final["episodes"]
+
+
+def test_best_checkpoint_is_the_best_evaluation_and_apart_from_the_last(run):
+    _, run_dir, final = run
+    best = final["best_evaluation"]
+    rows = _rows(run_dir / "evals.csv")
+    chosen = next(r for r in rows if int(r["frames"]) == best["frames"])
+
+    def rank(r):  # the forward boat alone arriving first, then its path
+        arrived = r["forward_outcome"] == "success"
+        return (arrived, -float(r["forward_path_ratio"]) if arrived else -float("inf"))
+
+    assert rank(chosen) == max(rank(r) for r in rows)
+    assert all(rank(r) < rank(chosen) for r in rows[: rows.index(chosen)])  # a tie keeps the earlier one
+    state = load_checkpoint(best["checkpoint"])
+    assert state["counters"]["frames"] == best["frames"] and state["best"]["frames"] == best["frames"]
+    assert load_checkpoint(run_dir)["counters"]["frames"] == final["frames"]  # last.pt: the end of the run
+    assert all(r["forward_outcome"] in ("success", "collision", "timeout") for r in rows)
 
 
 def test_episodes_csv(run):

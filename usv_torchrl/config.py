@@ -64,6 +64,10 @@ class CurriculumConfig:
 class CheckpointConfig:
     interval_episodes: int = 200
     save_buffer: bool = False
+    # checkpoints/best.pt: the state at the best evaluation so far (training/schedule.py
+    # BestEvaluation: the forward boat alone arrives, then the shortest forward path); last.pt
+    # stays the state at the end of the run, and eval.json reports the final evaluation.
+    keep_best: bool = True
 
 
 @dataclass

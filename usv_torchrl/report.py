@@ -50,6 +50,7 @@ from usv_torchrl.training.run_log import EPISODES_FILE, read_rows, write_rows
 #: (column key, markdown header, getter path in eval.json, digits)
 METRICS: tuple[tuple[str, str, tuple[str, ...], int], ...] = (
     ("success_rate", "success rate", ("success",), 2),
+    ("forward_success_rate", "forward boat alone", ("forward_success",), 2),
     ("path_length", "path length (m)", ("path_length",), 2),
     ("path_ratio", "path / shortest", ("path_ratio",), 3),
     ("max_heading_change_deg", "max heading change (deg)", ("max_heading_change_deg",), 1),
@@ -59,8 +60,10 @@ METRICS: tuple[tuple[str, str, tuple[str, ...], int], ...] = (
     ("wall_time", "wall-clock (s)", ("wall_time",), 1),
 )
 CSV_FIELDS = ["algo", "scenario", "seeds", "seed_list", "failed"] + [
-    f"{k}_{s}" for k, *_ in METRICS for s in ("mean", "std", "n")
+    f"{k}_{s}" for k, *_ in METRICS for s in ("mean", "std", "n", "ci_low", "ci_high", "values")
 ]
+#: resamples of the percentile bootstrap of the mean over seeds (seeded: the same report twice)
+BOOTSTRAP_RESAMPLES = 10_000
 
 
 @dataclass
@@ -212,6 +215,19 @@ def mean_std(values: Sequence[float | None]) -> tuple[float | None, float | None
     return float(v.mean()), std, int(v.size)
 
 
+def bootstrap_ci(values: Sequence[float | None], level: float = 0.95) -> tuple[float | None, float | None]:
+    """Percentile bootstrap confidence interval of the mean over the non-null values (``None``
+    with fewer than two): resample the seeds with replacement, take the mean, read the
+    ``(1 - level) / 2`` and ``(1 + level) / 2`` quantiles. Seeded, so a report is reproducible."""
+    v = np.asarray([x for x in values if x is not None], dtype=np.float64)
+    if v.size < 2:
+        return None, None
+    rng = np.random.default_rng(0)
+    means = v[rng.integers(0, v.size, size=(BOOTSTRAP_RESAMPLES, v.size))].mean(axis=1)
+    lo, hi = np.quantile(means, [(1 - level) / 2, (1 + level) / 2])
+    return float(lo), float(hi)
+
+
 def group_runs(runs: Sequence[Run]) -> list[Group]:
     groups: dict[tuple[str, str], Group] = {}
     for r in runs:
@@ -226,8 +242,11 @@ def summarize(group: Group) -> dict[str, Any]:
         "seed_list": " ".join(str(r.seed) for r in ok), "failed": len(group.runs) - len(ok),
     }
     for key, _, path, _ in METRICS:
-        m, s, n = mean_std([_get(r.eval, path) for r in ok])
+        values = [_get(r.eval, path) for r in ok]
+        m, s, n = mean_std(values)
         row[f"{key}_mean"], row[f"{key}_std"], row[f"{key}_n"] = m, s, n
+        row[f"{key}_ci_low"], row[f"{key}_ci_high"] = bootstrap_ci(values)
+        row[f"{key}_values"] = " ".join("-" if v is None else f"{float(v):g}" for v in values)  # seed order
     return row
 
 
@@ -355,6 +374,16 @@ def _write_markdown(path: Path, dirs, rows, missing: list[Run], figures, notes, 
         lines.append("| " + " | ".join(cells) + " |")
     if not rows:
         lines.append("| (no runs found) |" + " |" * (len(head) - 1))
+    lines += ["", "## Per seed, with 95% bootstrap intervals", "",
+              "Each metric's value per seed (seed order of `seeds`; `-`: none) and the 95% percentile "
+              "bootstrap interval of the mean over seeds (`report.csv`: `<metric>_ci_low`, `_ci_high`, "
+              "`_values`).", ""]
+    for row in rows:
+        lines.append(f"- **{row['algo']}** on {row['scenario']} (seeds {row['seed_list'] or '-'}):")
+        for key, header, _, digits in METRICS:
+            lo, hi = row[f"{key}_ci_low"], row[f"{key}_ci_high"]
+            ci = f" [{lo:.{digits}f}, {hi:.{digits}f}]" if lo is not None else ""
+            lines.append(f"  - {header}: {row[f'{key}_values'] or '-'}{ci}")
     lines += ["", "## Missing or failed runs", ""]
     if missing:
         lines += ["| run directory | algorithm | scenario | seed | problem |", "|---|---|---|---|---|"]

@@ -94,7 +94,9 @@ def train(cfg: DictConfig) -> dict[str, Any]:
             run.log.add_episodes(rows)
             log_training(logger, rows, metrics, algorithm.exploration_scale(), step=counters.frames)
             if schedule.evaluation_due(counters):
-                record_evaluation(run.log, logger, evaluation(algorithm.actor).metrics, counters, pool_limit(envs))
+                evaluated = evaluation(algorithm.actor).metrics
+                record_evaluation(run.log, logger, evaluated, counters, pool_limit(envs))
+                parts.keep_if_best(evaluated)
             if schedule.checkpoint_due(counters):
                 parts.checkpoint()
             bar.update(counters, rows)
@@ -104,6 +106,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     result = evaluation(algorithm.actor)
     if not run.log.evaluated_at(counters.frames):  # a policy already evaluated gets no second row
         record_evaluation(run.log, logger, result.metrics, counters, pool_limit(envs))
+        parts.keep_if_best(result.metrics)
     parts.checkpoint()
     parts.shutdown()
     episode_rows = run.log.episodes()
@@ -111,6 +114,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
                  warmup_episodes=counters.warmup_episodes, frames=counters.frames, updates=counters.updates,
                  wall_time=round(counters.wall_time, 2))
     final["convergence"] = convergence_report(episode_rows, run.log.evaluations())
+    final["best_evaluation"] = parts.best_summary()  # the metrics above are the final evaluation's
     final["figures"] = evaluation.figures(run.dir, result, episode_rows)
     if maps.held_out is not None:
         final["per_map"] = result.suite.per_map

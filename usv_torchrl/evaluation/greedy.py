@@ -65,6 +65,29 @@ def clearance_function(scenario: Scenario):
     return clearance
 
 
+def best_plan(candidates: list[JoinedPath], reference_length: float, clearance, forward_points, forward_dpsi):
+    """The shortest collision-free plan among ``candidates`` (the join of both boats, the forward
+    boat alone, the backward boat alone reversed), with its metrics; a candidate counts only if
+    its whole polyline keeps clear of every obstacle (the joining segment is not simulated).
+    Nothing qualifies: the first candidate, marked ``failed``."""
+    best = None
+    for plan in candidates:
+        metrics = path_metrics(plan, reference_length, clearance_fn=clearance, forward_points=forward_points,
+                               forward_heading_changes=forward_dpsi)
+        clear = metrics.get("min_clearance") is None or metrics["min_clearance"] > 0
+        if plan.success and clear and (best is None or metrics["path_length"] < best[1]["path_length"]):
+            best = (plan, metrics)
+    if best is not None:
+        return best
+    plan = candidates[0]
+    metrics = path_metrics(plan, reference_length, clearance_fn=clearance, forward_points=forward_points,
+                           forward_heading_changes=forward_dpsi)
+    if plan.success:  # a join that crosses an obstacle
+        plan = JoinedPath(plan.points, "failed", plan.forward_index, plan.backward_index, plan.meet_distance)
+        metrics["failure"] = "joined path crosses an obstacle"
+    return plan, metrics
+
+
 @torch.no_grad()
 def greedy_evaluation(
     actor,
@@ -74,9 +97,12 @@ def greedy_evaluation(
     max_steps: int | None = None,
     device: str | torch.device = "cpu",
 ) -> GreedyResult:
-    """Roll out ``actor`` deterministically from both ends of ``scenario`` and join the paths.
+    """Roll out ``actor`` deterministically from both ends of ``scenario`` and report the best plan.
 
-    ``env_options`` are ``USVEnv`` options (the observation layout must match the actor's).
+    The plan (``mode``) is the shortest collision-free one found: the two trajectories joined
+    (``joined``, ``bidirectional_path``), the forward boat alone (``forward``) or the backward
+    boat alone, reversed (``backward``). ``env_options`` are ``USVEnv`` options (the observation
+    layout must match the actor's).
     Metrics (``docs/metrics.md``): ``success``, ``mode``, ``path_length``, ``reference_length``,
     ``path_ratio``, ``min_clearance``, heading-change jitter, and ``forward_*`` for the forward
     trajectory alone.
@@ -103,10 +129,13 @@ def greedy_evaluation(
     reference_length, _ = shortest_path(scenario)
     clearance = clearance_function(scenario)
     forward_plan = np.concatenate([fwd, goal[None]], 0) if fwd_out == "success" else fwd
-    metrics = path_metrics(
-        path, reference_length, clearance_fn=clearance, forward_points=forward_plan,
-        forward_heading_changes=fwd_dpsi,
-    )
+    candidates = [path]
+    if fwd_out == "success" and path.mode != "forward":
+        candidates.append(JoinedPath(forward_plan, "forward", len(fwd) - 1, None))
+    if bwd_out == "success":  # the backward boat's route, reversed: near the start -> the goal
+        candidates.append(JoinedPath(np.concatenate([start[None], bwd[::-1]], 0), "backward", 0, len(bwd) - 1,
+                                     float(np.linalg.norm(start - bwd[-1]))))
+    path, metrics = best_plan(candidates, reference_length, clearance, forward_plan, fwd_dpsi)
     metrics.update(
         success=bool(path.success),
         mode=path.mode,
@@ -117,17 +146,12 @@ def greedy_evaluation(
         meet_radius=float(meet_radius),
         scenario=scenario.name,
     )
-    # The segment that joins the two trajectories is not simulated: a plan only counts if the
-    # whole polyline, joining segment included, keeps clear of every obstacle.
-    collision_free = metrics.get("min_clearance") is None or metrics["min_clearance"] > 0
-    if path.success and not collision_free:
-        path = JoinedPath(path.points, "failed", path.forward_index, path.backward_index, path.meet_distance)
-        metrics["mode"] = "failed"
-        metrics["success"] = False
-        metrics["failure"] = "joined path crosses an obstacle"
     if not path.success:
         # A failed plan has no meaningful length: report None rather than a short partial path.
         for k in ("path_length", "path_ratio"):
+            metrics[k] = None
+    if fwd_out != "success":  # nor has a forward boat that did not arrive
+        for k in ("forward_path_length", "forward_path_ratio"):
             metrics[k] = None
     metrics = {k: (json_float(v) if isinstance(v, float) else v) for k, v in metrics.items()}
     return GreedyResult(metrics, path, fwd, bwd, fwd_dpsi, fwd_out, bwd_out)

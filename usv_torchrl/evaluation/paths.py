@@ -35,7 +35,7 @@ __all__ = [
 ]
 
 #: values of :attr:`JoinedPath.mode`
-PATH_MODES = ("joined", "forward", "failed")
+PATH_MODES = ("joined", "forward", "backward", "failed")
 
 #: a segment shorter than this (m) has no direction: turning angles skip it
 ZERO_LENGTH = 1e-9
@@ -115,15 +115,17 @@ class JoinedPath:
         points: ``[P, 2]`` the planned path, start first. Ends exactly at the goal unless
             ``mode == "failed"``.
         mode: ``"joined"`` (forward prefix + reversed backward prefix), ``"forward"`` (the
-            forward trajectory reached the goal on its own and the two never met) or
-            ``"failed"`` (no plan; ``points`` is the forward trajectory, for plotting).
+            forward trajectory reached the goal on its own), ``"backward"`` (the start, then the
+            backward trajectory reversed: the backward boat reached the start on its own; chosen
+            by ``greedy_evaluation`` when it is the shortest plan) or ``"failed"`` (no plan;
+            ``points`` is the forward trajectory, for plotting).
         forward_index: index ``i`` of the last forward point used (``points[:i + 1]`` is
             ``forward[:i + 1]``); ``T1 - 1`` for ``"forward"`` and ``"failed"``.
         backward_index: index ``j`` of the backward point joined to ``forward[i]`` (the path
             continues with ``backward[j], backward[j - 1], ..., backward[0]``); ``None`` unless
-            ``mode == "joined"``.
+            ``mode`` is ``"joined"`` or ``"backward"`` (then ``i = 0``, ``j = T2 - 1``).
         meet_distance: distance ``|forward[i] - backward[j]|`` of the join (the length of the
-            connecting segment), ``None`` unless ``mode == "joined"``.
+            connecting segment), ``None`` unless ``mode`` is ``"joined"`` or ``"backward"``.
     """
 
     points: np.ndarray

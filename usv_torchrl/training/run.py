@@ -12,7 +12,7 @@ from __future__ import annotations
 import signal
 import sys
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterator, Sequence
 
@@ -30,7 +30,7 @@ from usv_torchrl.training.episodes import EpisodeTracker
 from usv_torchrl.training.factories import load_map_pool, load_scenario, make_environment
 from usv_torchrl.training.progress import cut_back_scalar_logs
 from usv_torchrl.training.run_log import RunLog
-from usv_torchrl.training.schedule import Counters, Schedule
+from usv_torchrl.training.schedule import BestEvaluation, Counters, Schedule
 
 #: Keys a resumed run takes from its command line (run length and display); the rest of the
 #: config is the interrupted run's own.
@@ -172,6 +172,7 @@ class RunParts:
     counters: Counters
     schedule: Schedule
     env_options: dict[str, Any]  # the options an evaluation env of this run's actor needs
+    best: BestEvaluation = field(default_factory=BestEvaluation)
 
     def finished_episodes(self, batches: Sequence) -> list[dict]:
         """The rows of the episodes that finished in this iteration's batches (collector order)."""
@@ -194,6 +195,7 @@ class RunParts:
             "scenario": self.maps.scenario.to_dict(),
             "algorithm": self.algorithm.state_dict(with_buffer=bool(cfg.checkpoint.save_buffer)),
             "counters": self.counters.state_dict() | self.schedule.state_dict(),
+            "best": self.best.state_dict(),
             "rng": rng_state(),
             "collectors": [
                 collector_state(c, e) | {"tracker": t.state_dict()}
@@ -207,12 +209,25 @@ class RunParts:
         self.algorithm.load_state_dict(state["algorithm"])
         self.counters.load_state_dict(state["counters"])
         self.schedule.load_state_dict(state["counters"])
+        self.best.load_state_dict(state.get("best"))
         for env, coll, tracker, st in zip(self.envs, self.collectors, self.trackers, state["collectors"]):
             restore_collector(coll, env, st)
             tracker.load_state_dict(st["tracker"])
         set_rng_state(state["rng"])
         self.run.log.cut_back(episodes=self.counters.episodes, frames=self.counters.frames)
         cut_back_scalar_logs(self.run.dir, self.counters.frames)
+
+    def keep_if_best(self, metrics: dict[str, Any]) -> None:
+        """Write ``checkpoints/best.pt`` when ``metrics`` beat every earlier evaluation of the run
+        (``BestEvaluation``; with ``checkpoint.keep_best``)."""
+        if self.best.offer(metrics, self.counters) and self.run.cfg.checkpoint.get("keep_best", True):
+            self.checkpoint("best")
+
+    def best_summary(self) -> dict[str, Any]:
+        """Where the best evaluation was (its row in evals.csv has the same ``frames``)."""
+        kept = self.best.frames is not None and self.run.cfg.checkpoint.get("keep_best", True)
+        return {"episode": self.best.episode, "frames": self.best.frames,
+                "checkpoint": str(self.run.dir / "checkpoints" / "best.pt") if kept else None}
 
     def shutdown(self) -> None:
         for c in self.collectors:

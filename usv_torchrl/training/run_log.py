@@ -27,9 +27,11 @@ EPISODE_OUTCOME_FIELDS = ("episode", "phase", "direction", "return", "steps", "s
 EPISODE_CLOCK_FIELDS = ("frames", "updates", "wall_time")
 #: The counters of ``evals.csv`` rows (``episode``: train-phase episodes finished when it ran).
 EVAL_COUNTER_FIELDS = ("episode", "frames", "updates", "wall_time")
-#: The evaluation metrics of ``evals.csv`` rows (a fixed-map run fills the path metrics, a
-#: generated-map run the suite rates and the curriculum's ``map_pool_limit``).
+#: The evaluation metrics of ``evals.csv`` rows (a fixed-map run fills the path metrics and what
+#: each greedy boat did alone, a generated-map run the suite rates and the curriculum's
+#: ``map_pool_limit``).
 EVAL_METRIC_FIELDS = ("success", "mode", "path_length", "path_ratio", "min_clearance", "max_heading_change_deg",
+                      "forward_outcome", "backward_outcome", "forward_path_ratio",
                       "success_rate", "collision_rate", "map_pool_limit")
 EVAL_FIELDS = EVAL_COUNTER_FIELDS + EVAL_METRIC_FIELDS
 #: Columns whose values differ between two runs of the same seed (the rest is bit for bit equal).

@@ -132,3 +132,46 @@ class Schedule:
         self.update_debt = state["update_debt"]
         self.next_eval = state["next_eval"]
         self.next_checkpoint = state["next_checkpoint"]
+
+
+@dataclass
+class BestEvaluation:
+    """The best periodic evaluation so far, for ``checkpoints/best.pt``.
+
+    Ranked by what the paper's method is for, a boat that gets there on its own: on a fixed map
+    the forward boat alone reaching the goal, then a shorter forward path (``forward_path_ratio``);
+    on generated maps the held-out success rate, then a shorter median path. A tie keeps the
+    earlier evaluation.
+    """
+
+    score: tuple[float, float] | None = None
+    episode: int | None = None  # train-phase episodes when it ran
+    frames: int | None = None
+
+    @staticmethod
+    def score_of(metrics: dict[str, Any]) -> tuple[float, float]:
+        def shorter(ratio) -> float:
+            return -float(ratio) if isinstance(ratio, (int, float)) else -math.inf
+
+        if "success_rate" in metrics:  # a suite of held-out maps
+            return float(metrics["success_rate"]), shorter(metrics.get("median_path_ratio"))
+        arrived = metrics.get("forward_outcome") == "success"
+        return float(arrived), shorter(metrics.get("forward_path_ratio") if arrived else None)
+
+    def offer(self, metrics: dict[str, Any], c: Counters) -> bool:
+        """Whether ``metrics`` beat the best so far (then it becomes the best)."""
+        score = self.score_of(metrics)
+        if self.score is not None and score <= self.score:
+            return False
+        self.score, self.episode, self.frames = score, c.train_episodes, c.frames
+        return True
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"score": None if self.score is None else list(self.score), "episode": self.episode,
+                "frames": self.frames}
+
+    def load_state_dict(self, state: dict[str, Any] | None) -> None:
+        state = state or {}  # checkpoints written before best.pt existed
+        score = state.get("score")
+        self.score = None if score is None else (float(score[0]), float(score[1]))
+        self.episode, self.frames = state.get("episode"), state.get("frames")
