@@ -217,23 +217,12 @@ def plot_steering_and_distance(
     several. Series from :func:`usv_torchrl.evaluation.heading_series` (step ``k`` moves from
     point ``k`` to ``k + 1``).
     """
-    fig = Figure(figsize=(7.0, 5.5))
-    ax_s, ax_d = fig.subplots(2, 1, sharex=True)
+    curves = {}
     for label, pts in _labelled(points).items():
         series = heading_series(pts, initial_heading=initial_heading)
-        steps = np.arange(len(series.steering_deg))
-        ax_s.plot(steps, series.steering_deg, "-", lw=1.2, label=label)
-        ax_d.plot(steps, series.forward_distance, "-", lw=1.2, label=label)
-    ax_s.set_ylabel("steering angle (deg)")
-    ax_d.set_ylabel("forward distance (m)")
-    ax_d.set_xlabel("step")
-    for ax in (ax_s, ax_d):
-        ax.grid(alpha=0.3)
-    if isinstance(points, Mapping):
-        ax_s.legend(loc="best", fontsize="small")
-    if title:
-        ax_s.set_title(title)
-    return _save(fig, out_path)
+        curves[label] = (np.arange(len(series.steering_deg)), series.steering_deg, series.forward_distance)
+    return _two_panels(curves, ("steering angle (deg)", "forward distance (m)"), isinstance(points, Mapping),
+                       title, out_path)
 
 
 def plot_xy_per_step(points, out_path, title: str | None = None) -> Path:
@@ -241,19 +230,25 @@ def plot_xy_per_step(points, out_path, title: str | None = None) -> Path:
 
     ``points`` is one path ``[P, 2]`` (or ``JoinedPath``) or ``{label: path}`` to overlay.
     """
+    curves = {label: (np.arange(len(pts)), pts[:, 0], pts[:, 1]) for label, pts in _labelled(points).items()}
+    return _two_panels(curves, ("X (m)", "Y (m)"), isinstance(points, Mapping), title, out_path)
+
+
+def _two_panels(curves: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]], ylabels: tuple[str, str],
+                legend: bool, title: str | None, out_path) -> Path:
+    """Two stacked per-step panels sharing the step axis: ``{label: (steps, top, bottom)}``."""
     fig = Figure(figsize=(7.0, 5.5))
-    ax_x, ax_y = fig.subplots(2, 1, sharex=True)
-    for label, pts in _labelled(points).items():
-        steps = np.arange(len(pts))
-        ax_x.plot(steps, pts[:, 0], "-", lw=1.2, label=label)
-        ax_y.plot(steps, pts[:, 1], "-", lw=1.2, label=label)
-    ax_x.set_ylabel("X (m)")
-    ax_y.set_ylabel("Y (m)")
-    ax_y.set_xlabel("step")
-    for ax in (ax_x, ax_y):
+    top, bottom = fig.subplots(2, 1, sharex=True)
+    for label, (steps, upper, lower) in curves.items():
+        top.plot(steps, upper, "-", lw=1.2, label=label)
+        bottom.plot(steps, lower, "-", lw=1.2, label=label)
+    top.set_ylabel(ylabels[0])
+    bottom.set_ylabel(ylabels[1])
+    bottom.set_xlabel("step")
+    for ax in (top, bottom):
         ax.grid(alpha=0.3)
-    if isinstance(points, Mapping):
-        ax_x.legend(loc="best", fontsize="small")
+    if legend:
+        top.legend(loc="best", fontsize="small")
     if title:
-        ax_x.set_title(title)
+        top.set_title(title)
     return _save(fig, out_path)
