@@ -205,3 +205,24 @@ def test_csv_round_trip_and_column_dict(tmp_path):
     assert rep_csv == rep_rows
     assert rep_csv["solved_episode"] == 20
     assert rep_csv["solved_frames"] is None  # the eval log has no frames column
+
+
+def test_forward_solved_episode_and_last_success_by_direction():
+    # 6 train episodes alternating directions: forward successes F F T (last three forward),
+    # backward successes T F T.
+    rows = [dict(episode=i, phase="train", direction="forward" if i % 2 == 0 else "backward", success=s,
+                 **{"return": 1.0}, frames=10 * (i + 1), wall_time=float(i))
+            for i, s in enumerate([False, True, False, False, True, True])]
+    evals = [dict(episode=2, frames=30, success=True, forward_outcome="timeout"),
+             dict(episode=4, frames=50, success=True, forward_outcome="success"),
+             dict(episode=6, frames=70, success=True, forward_outcome="success")]
+    rep = convergence_report(rows, evals)
+    assert rep["solved_episode"] == 2  # the plan (joined or not) succeeded from the first evaluation
+    assert rep["forward_solved_episode"] == 4 and rep["forward_solved_frames"] == 50
+    assert rep["last100_success_forward"] == pytest.approx(1 / 3)
+    assert rep["last100_success_backward"] == pytest.approx(2 / 3)
+    evals[-1]["forward_outcome"] = "collision"  # the last evaluation failed: not stably solved
+    assert convergence_report(rows, evals)["forward_solved_episode"] is None
+    # logs written before these columns existed
+    old = convergence_report(rows, [dict(episode=2, success=True)])
+    assert old["forward_solved_episode"] is None

@@ -57,6 +57,9 @@ METRICS: tuple[tuple[str, str, tuple[str, ...], int], ...] = (
     ("mean_heading_change_deg", "mean heading change (deg)", ("mean_heading_change_deg",), 2),
     ("convergence_episode", "convergence episode", ("convergence", "convergence_episode"), 0),
     ("solved_episode", "solved episode", ("convergence", "solved_episode"), 0),
+    ("forward_solved_episode", "forward alone solved episode", ("convergence", "forward_solved_episode"), 0),
+    ("last100_success_forward", "last-100 success, forward", ("convergence", "last100_success_forward"), 2),
+    ("last100_success_backward", "last-100 success, backward", ("convergence", "last100_success_backward"), 2),
     ("wall_time", "wall-clock (s)", ("wall_time",), 1),
 )
 CSV_FIELDS = ["algo", "scenario", "seeds", "seed_list", "failed"] + [

@@ -321,5 +321,32 @@ def convergence_report(
     out["solved_episode"] = _at(ev.get("episode"), solved_row, int)
     out["solved_frames"] = _at(ev.get("frames"), solved_row, int)
     out["solved_seconds"] = _at(ev.get("wall_time"), solved_row, float)
+    # The paper's own question: from which evaluation on does the forward boat alone always arrive?
+    forward_row = None
+    if "episode" in ev and "forward_outcome" in ev and ev["forward_outcome"].dtype.kind == "U":
+        forward_row = _solved_row(ev["episode"], ev["forward_outcome"] == "success")
+    out["forward_solved_episode"] = _at(ev.get("episode"), forward_row, int)
+    out["forward_solved_frames"] = _at(ev.get("frames"), forward_row, int)
     out["evaluations"] = int(len(ev["episode"])) if ev and "episode" in ev else 0
+    out.update(last_success_by_direction(log, idx))
+    return out
+
+
+#: train-phase episodes of each direction over which ``last100_success_*`` is taken
+LAST_EPISODES = 100
+
+
+def last_success_by_direction(log: dict[str, np.ndarray], train_rows: np.ndarray) -> dict[str, float | None]:
+    """Success rate of the last ``LAST_EPISODES`` train-phase episodes of each search direction
+    (``direction``: ``forward`` / ``backward``, or 0 / 1): ``last100_success_forward`` and
+    ``last100_success_backward`` (``None`` without such episodes)."""
+    out: dict[str, float | None] = {"last100_success_forward": None, "last100_success_backward": None}
+    if "success" not in log or "direction" not in log or not train_rows.size:
+        return out
+    direction = np.asarray(log["direction"]).astype(str)[train_rows]
+    success = np.asarray(log["success"]).astype(bool)[train_rows]
+    for name, codes in (("forward", ("forward", "0")), ("backward", ("backward", "1"))):
+        mine = success[np.isin(direction, codes)]
+        if mine.size:
+            out[f"last100_success_{name}"] = float(mine[-LAST_EPISODES:].mean())
     return out
