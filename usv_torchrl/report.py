@@ -53,6 +53,7 @@ METRICS: tuple[tuple[str, str, tuple[str, ...], int], ...] = (
     ("forward_success_rate", "forward boat alone", ("forward_success",), 2),
     ("path_length", "path length (m)", ("path_length",), 2),
     ("path_ratio", "path / shortest", ("path_ratio",), 3),
+    ("forward_path_ratio", "forward alone path / shortest", ("forward_path_ratio",), 3),
     ("max_heading_change_deg", "max heading change (deg)", ("max_heading_change_deg",), 1),
     ("mean_heading_change_deg", "mean heading change (deg)", ("mean_heading_change_deg",), 2),
     ("convergence_episode", "convergence episode", ("convergence", "convergence_episode"), 0),
