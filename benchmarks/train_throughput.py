@@ -2,6 +2,8 @@
 
     pip install -e ".[peers]"          # Stable-Baselines3, the peer
     python benchmarks/train_throughput.py --threads 1 [--updates 2000] [--frames 20000] [--profile]
+    python benchmarks/train_throughput.py --threads 1 --options [--families ddpg td3] [--rounds 5]
+    python benchmarks/train_throughput.py --threads 1 --compile-time [--families ddpg td3]
 
 Both sides run in this one process, one after the other, on the same machine and torch threads,
 with the same networks (actor and critic 128 x 128, ReLU), batch 256 and observation layout
@@ -18,13 +20,28 @@ with the same networks (actor and critic 128 x 128, ReLU), batch 256 and observa
 
 Prints one table and the ratios (SB3 time / ours: above 1 means ours is faster). ``--profile``
 adds the time of each part of our update step and ``torch.profiler``'s top operators.
+
+``--options`` measures instead the update-cost options of the DDPG family (``algo.optimizer_impl``,
+``algo.compile``; issue 12) for each learner of ``--families``, beside SB3's
+DDPG (for ``ddpg``) or TD3 (for ``td3``, same policy delay and target smoothing): every variant and
+the SB3 model are timed in turn, ``--rounds`` times ``--updates / --rounds`` updates, so that a
+load change on a shared machine reaches all of them; each row is the median round. The first row
+is the update as it was before issue 12 (for-loop Adam, TorchRL's ``SoftUpdate``). A compiled
+variant also reports the seconds of its compiling update in this process. ``--compile-time``
+measures the cold (empty inductor cache) and warm (the same cache again) seconds of the compiling
+update, each in a fresh process. ``--compile-overheads`` times two costs behind them: inductor's
+bool-mask kernels against eager, and the guard evaluation of the compiled TorchRL loss.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
+import statistics
+import subprocess
+import sys
 import tempfile
 import time
 
@@ -44,7 +61,7 @@ def _cpu_name() -> str:
     return platform.processor() or "unknown"
 
 
-def _our_algorithm(*overrides: str):
+def _our_algorithm(*overrides: str, fill: int | None = None):
     from usv_torchrl.algorithms import make_algorithm
     from usv_torchrl.training.factories import load_config
     from usv_torchrl.training.run import make_environments, make_maps
@@ -53,7 +70,7 @@ def _our_algorithm(*overrides: str):
     envs = make_environments(cfg, make_maps(cfg))
     algorithm = make_algorithm(cfg, envs)
     # Random-action transitions, as the warm-up stores them: [N, T] rollouts of both directions.
-    while len(algorithm.buffer) < FILL:
+    while len(algorithm.buffer) < (FILL if fill is None else fill):
         algorithm.store([env.rollout(64, break_when_any_done=False) for env in envs])
     return algorithm
 
@@ -68,25 +85,30 @@ def ours_seconds_per_update(updates: int, *overrides: str) -> float:
     return (time.perf_counter() - t) / updates
 
 
-def _sb3_model(env):
-    from stable_baselines3 import DDPG
+def _sb3_model(env, family: str = "ddpg"):
+    from stable_baselines3 import DDPG, TD3
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.noise import NormalActionNoise
 
-    model = DDPG("MlpPolicy", env, policy_kwargs={"net_arch": HIDDEN}, batch_size=BATCH, learning_starts=WARMUP,
-                 buffer_size=200_000, train_freq=1, gradient_steps=1, learning_rate=1e-3, tau=0.005, gamma=0.99,
-                 action_noise=NormalActionNoise(np.zeros(2), 0.3 * np.ones(2)), device="cpu", seed=0, verbose=0)
+    kw = dict(policy_kwargs={"net_arch": HIDDEN}, batch_size=BATCH, learning_starts=WARMUP, buffer_size=200_000,
+              train_freq=1, gradient_steps=1, learning_rate=1e-3, tau=0.005, gamma=0.99,
+              action_noise=NormalActionNoise(np.zeros(2), 0.3 * np.ones(2)), device="cpu", seed=0, verbose=0)
+    if family == "td3":  # our algo.td3 defaults
+        model = TD3("MlpPolicy", env, policy_delay=2, target_policy_noise=0.2, target_noise_clip=0.5, **kw)
+    else:
+        model = DDPG("MlpPolicy", env, **kw)
     model.set_logger(configure(None, []))
     return model
 
 
-def sb3_seconds_per_update(updates: int) -> float:
+def _sb3_filled(family: str = "ddpg"):
+    """An SB3 model whose buffer holds FILL random transitions, warm after 50 updates."""
     import gymnasium as gym
 
     import usv_torchrl  # noqa: F401  (registers usv_torchrl/USV-v0)
 
     env = gym.make("usv_torchrl/USV-v0", scenario="paper_20x20", min_speed=0.2, max_steps=150)
-    model = _sb3_model(env)
+    model = _sb3_model(env, family)
     rng = np.random.default_rng(0)
     obs_dim = env.observation_space.shape[0]
     for _ in range(FILL):
@@ -96,6 +118,11 @@ def sb3_seconds_per_update(updates: int) -> float:
                                 np.zeros(1), [{}])
     model._current_progress_remaining = 1.0
     model.train(gradient_steps=50, batch_size=BATCH)
+    return model
+
+
+def sb3_seconds_per_update(updates: int) -> float:
+    model = _sb3_filled()
     t = time.perf_counter()
     model.train(gradient_steps=updates, batch_size=BATCH)
     return (time.perf_counter() - t) / updates
@@ -176,6 +203,138 @@ def adam_variants(steps: int = 300) -> list[tuple[str, bool, float]]:
     return out
 
 
+#: What ``--options`` times: (label, overrides of the DDPG-family learner, rebuilt as before issue 12).
+OPTION_VARIANTS: tuple[tuple[str, tuple[str, ...], bool], ...] = (
+    ("before issue 12 (for-loop Adam, TorchRL SoftUpdate)", ("algo.optimizer_impl=for_loop",), True),
+    ("default (foreach Adam, foreach SoftUpdate)", (), False),
+    ("algo.optimizer_impl=fused", ("algo.optimizer_impl=fused",), False),
+    ("algo.compile=true", ("algo.compile=true",), False),
+)
+#: Which variants give bitwise the default's parameters (tests/test_update_speed_options.py checks it).
+BITWISE = {"before issue 12 (for-loop Adam, TorchRL SoftUpdate)", "default (foreach Adam, foreach SoftUpdate)"}
+
+
+def _as_before_issue_12(algorithm) -> None:
+    """Put TorchRL's own ``SoftUpdate`` back (its per-tensor loop); with ``optimizer_impl=for_loop`` the
+    update is then the one of before issue 12."""
+    from torchrl.objectives import SoftUpdate
+
+    algorithm.target_updater = SoftUpdate(algorithm.loss, tau=float(algorithm.config.tau))
+
+
+def option_rows(family: str, updates: int, rounds: int) -> tuple[list[tuple[str, float, float | None]], float]:
+    """``([(variant, seconds per update, compile seconds or None)], SB3 seconds per update)`` for the
+    learner ``family``; every learner is timed in turn, ``rounds`` times, and each keeps its median round."""
+    learners = []
+    for label, overrides, before in OPTION_VARIANTS:
+        algorithm = _our_algorithm(f"algo.family={family}", *overrides)
+        if before:
+            _as_before_issue_12(algorithm)
+        for _ in range(50):  # allocator and caches warm; a compiled variant compiles here
+            algorithm.update(0.5)
+        learners.append((label, algorithm))
+    sb3 = _sb3_filled(family)
+    per = max(1, updates // rounds)
+    times: dict[str, list[float]] = {label: [] for label, _ in learners}
+    times["sb3"] = []
+    for _ in range(rounds):
+        for label, algorithm in learners:
+            t = time.perf_counter()
+            for _ in range(per):
+                algorithm.update(0.5)
+            times[label].append((time.perf_counter() - t) / per)
+        t = time.perf_counter()
+        sb3.train(gradient_steps=per, batch_size=BATCH)
+        times["sb3"].append((time.perf_counter() - t) / per)
+    rows = [(label, statistics.median(times[label]), getattr(a.loss_forward, "compile_seconds", None))
+            for label, a in learners]
+    return rows, statistics.median(times["sb3"])
+
+
+def compile_probe(family: str) -> dict[str, float]:
+    """In this (fresh) process: seconds of the update that compiles, and of one compiled update after it."""
+    algorithm = _our_algorithm(f"algo.family={family}", "algo.compile=true", fill=4 * BATCH)
+    algorithm.update(0.5)  # eager: TorchRL's losses set lazy attributes on their first call
+    t = time.perf_counter()
+    algorithm.update(0.5)
+    compiling = time.perf_counter() - t
+    t = time.perf_counter()
+    algorithm.update(0.5)
+    return {"compile_s": compiling, "next_update_s": time.perf_counter() - t}
+
+
+def compile_times(family: str, threads: int) -> tuple[float, float]:
+    """Cold and warm seconds of the compiling update: two fresh processes over one new inductor cache."""
+    out = []
+    with tempfile.TemporaryDirectory(prefix="inductor_") as cache:
+        env = {**os.environ, "TORCHINDUCTOR_CACHE_DIR": cache, "CI": "true"}
+        for _ in range(2):
+            proc = subprocess.run([sys.executable, __file__, "--threads", str(threads), "--compile-probe", family],
+                                  env=env, capture_output=True, text=True, check=True)
+            out.append(json.loads(proc.stdout.strip().splitlines()[-1])["compile_s"])
+    return out[0], out[1]
+
+
+def print_options(families: list[str], updates: int, rounds: int) -> None:
+    peer = {"ddpg": "DDPG", "td3": "TD3"}
+    for family in families:
+        rows, sb3 = option_rows(family, updates, rounds)
+        default = rows[1][1]
+        print(f"\nalgo.family={family}: ms per update (median of {rounds} rounds of {max(1, updates // rounds)}), "
+              f"beside SB3 {peer[family]}: {sb3 * 1e3:.3f} ms\n")
+        print("| variant | bitwise = default | ms per update | vs default | SB3 / ours | compile s (this process) |")
+        print("|---|---|---:|---:|---:|---:|")
+        for label, sec, comp in rows:
+            print(f"| {label} | {'yes' if label in BITWISE else 'no'} | {sec * 1e3:.3f} | {sec / default:.2f}x "
+                  f"| {sb3 / sec:.2f}x | {'-' if comp is None else f'{comp:.1f}'} |")
+
+
+def print_compile_times(families: list[str], threads: int) -> None:
+    print("\nseconds of the update that compiles (algo.compile=true), each in a fresh process:\n")
+    print("| algo.family | cold (empty inductor cache) | warm (the cold run's cache) |")
+    print("|---|---:|---:|")
+    for family in families:
+        cold, warm = compile_times(family, threads)
+        print(f"| {family} | {cold:.1f} | {warm:.1f} |")
+
+
+def compile_overheads(calls: int = 300) -> list[tuple[str, float]]:
+    """Two costs of ``torch.compile`` on this CPU, in ms per call: inductor's kernels that store a
+    bool mask (what ReLU's backward saves) on a 256 x 128 activation, eager and compiled, and the
+    guard evaluation ("TorchDynamo Cache Lookup", torch.profiler) of the compiled TorchRL DDPGLoss."""
+    from torch.profiler import ProfilerActivity, profile
+
+    def timed(fn, *args) -> float:
+        for _ in range(20):
+            fn(*args)
+        t = time.perf_counter()
+        for _ in range(calls):
+            fn(*args)
+        return (time.perf_counter() - t) / calls * 1e3
+
+    x = torch.randn(BATCH, HIDDEN[0])
+    out = []
+    for name, fn in (("x <= 0 (bool mask)", lambda v: v <= 0),
+                     ("relu(x) and its mask relu(x) <= 0", lambda v: (torch.relu(v), torch.relu(v) <= 0)),
+                     ("(x <= 0).float() (float mask)", lambda v: (v <= 0).float())):
+        out.append((f"{name}, eager", timed(fn, x)))
+        out.append((f"{name}, compiled", timed(torch.compile(fn), x)))
+    algorithm = _our_algorithm("algo.compile=true", fill=4 * BATCH)
+    for _ in range(3):
+        algorithm.update(0.5)
+    batch = algorithm.replay_sample(0.5)
+    forward = algorithm.loss_forward.compiled
+    for _ in range(5):
+        forward(batch)
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        for _ in range(100):
+            forward(batch)
+    lookup = [e for e in prof.key_averages() if e.key == "TorchDynamo Cache Lookup"]
+    out.append(("guards of the compiled DDPGLoss (TorchDynamo Cache Lookup)",
+                lookup[0].cpu_time_total / lookup[0].count / 1e3 if lookup else float("nan")))
+    return out
+
+
 def profile_update(updates: int) -> str:
     from torch.profiler import ProfilerActivity, profile
 
@@ -195,9 +354,21 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=20_000, help="frames of each end-to-end run")
     ap.add_argument("--profile", action="store_true")
     ap.add_argument("--adam", action="store_true", help="only compare torch's CPU Adam implementations")
+    ap.add_argument("--options", action="store_true",
+                    help="only the update-cost options (algo.optimizer_impl, compile) beside SB3")
+    ap.add_argument("--families", nargs="+", default=["ddpg", "td3"], choices=["ddpg", "td3"])
+    ap.add_argument("--rounds", type=int, default=5, help="--options: timing rounds over all variants")
+    ap.add_argument("--compile-time", action="store_true",
+                    help="only the cold and warm compile seconds of algo.compile=true (fresh processes)")
+    ap.add_argument("--compile-overheads", action="store_true",
+                    help="only two costs of torch.compile on this CPU (bool-mask kernels, guards)")
+    ap.add_argument("--compile-probe", metavar="FAMILY", help=argparse.SUPPRESS)
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     os.environ.setdefault("CI", "true")  # no progress bars
+    if args.compile_probe:
+        print(json.dumps(compile_probe(args.compile_probe)))
+        return
     print(f"machine: {_cpu_name()}, {os.cpu_count()} cores; torch {torch.__version__}, "
           f"{torch.get_num_threads()} thread(s)")
 
@@ -205,6 +376,17 @@ def main() -> None:
         print("\n| Adam | bitwise equal to the default | ms per step |\n|---|---|---:|")
         for name, equal, ms in adam_variants():
             print(f"| {name} | {'yes' if equal else 'no'} | {ms:.3f} |")
+        return
+    if args.compile_overheads:
+        print("\n| torch.compile cost | ms per call |\n|---|---:|")
+        for name, ms in compile_overheads():
+            print(f"| {name} | {ms:.3f} |")
+        return
+    if args.options or args.compile_time:
+        if args.options:
+            print_options(args.families, args.updates, args.rounds)
+        if args.compile_time:
+            print_compile_times(args.families, args.threads)
         return
     per = ours_seconds_per_update(args.updates)
     uniform = ours_seconds_per_update(args.updates, "algo.per.alpha=0")

@@ -7,7 +7,7 @@ defaults:
   - _self_
 
 seed: 0
-episodes: 1000
+episodes: 600
 threads: 1
 env:
   # The reward's potential shaping discounts as the learner does (Ng et al. 1999: shaping with

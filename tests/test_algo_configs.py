@@ -62,7 +62,7 @@ def test_ddpg_baseline_trains(tmp_path):
 # ------------------------------------------------------------------ one schema per family
 PRESETS = {  # conf/algo/<name>.yaml -> the family schema it extends
     "improved_ddpg": DDPGAlgoConfig, "improved_ddpg_paper": DDPGAlgoConfig, "ddpg": DDPGAlgoConfig,
-    "generalist": DDPGAlgoConfig, "dqn": DQNAlgoConfig, "cper_maddpg": CPERAlgoConfig,
+    "generalist": DDPGAlgoConfig, "td3": DDPGAlgoConfig, "dqn": DQNAlgoConfig, "cper_maddpg": CPERAlgoConfig,
 }
 #: blocks only one family's schema has
 FAMILY_BLOCKS = {"dqn": DQNAlgoConfig, "cper": CPERAlgoConfig, "td3": DDPGAlgoConfig,
@@ -157,3 +157,14 @@ def test_every_family_implements_the_whole_contract(family):
     cls = algorithm_class(family)
     assert not cls.__abstractmethods__
     assert issubclass(cls, Algorithm) and cls.config_class.__name__.endswith("AlgoConfig")
+
+
+def test_a_config_saved_before_n_step_targets_and_the_layer_norm_critic_keeps_what_it_ran_with():
+    # Checkpoints written before algo.n_steps / algo.critic_layer_norm existed ran TD(0) with a plain
+    # critic: rebuilding them (resume, evaluation) must not pick up today's defaults.
+    saved = OmegaConf.to_container(load_config(overrides=list(TINY)).algo, resolve=True)
+    for key in DDPGAlgoConfig.ADDED_LATER:
+        del saved[key]
+    old = DDPGAlgoConfig.from_dict(saved)
+    assert (old.n_steps, old.critic_layer_norm) == (1, False)
+    assert DDPGAlgoConfig.from_dict({**saved, "n_steps": 4}).n_steps == 4  # a saved value wins

@@ -226,3 +226,26 @@ def test_forward_solved_episode_and_last_success_by_direction():
     # logs written before these columns existed
     old = convergence_report(rows, [dict(episode=2, success=True)])
     assert old["forward_solved_episode"] is None
+
+
+def test_worst_window_after_the_stably_solved_evaluation():
+    # 300 train episodes alternating directions; the forward boat fails episodes 100-139 (20 of its
+    # own), the backward boat never fails after episode 60.
+    rows = [dict(episode=i, phase="train", direction="forward" if i % 2 == 0 else "backward",
+                 success=not (i % 2 == 0 and 100 <= i < 140) and not (i % 2 == 1 and i < 60), **{"return": 1.0})
+            for i in range(300)]
+    evals = [dict(episode=e, success=True, forward_outcome="success") for e in (50, 100, 150)]
+    rep = convergence_report(rows, evals)
+    assert rep["forward_solved_episode"] == 50
+    # forward episodes from 50 on: 125 of them (50, 52, ..., 298); the worst 100 hold all 20 failures
+    assert rep["worst100_success_forward"] == pytest.approx(0.80)
+    # backward episodes from 51 on: 125; the 5 failures (51-59) sit in the first window only
+    assert rep["worst100_success_backward"] == pytest.approx(0.95)
+    # too few episodes after the solved point: no window
+    evals.append(dict(episode=250, success=True, forward_outcome="success"))
+    evals[0]["forward_outcome"] = evals[1]["forward_outcome"] = evals[2]["forward_outcome"] = "collision"
+    rep = convergence_report(rows, evals)
+    assert rep["forward_solved_episode"] == 250
+    assert rep["worst100_success_forward"] is None and rep["worst100_success_backward"] is None
+    evals[-1]["forward_outcome"] = "timeout"  # never stably solved
+    assert convergence_report(rows, evals)["worst100_success_forward"] is None

@@ -39,6 +39,12 @@ class EnvConfig(USVEnvConfig):
     # obstacles (a DDPG local optimum we measured); USVEnv itself defaults to the paper's [0, 1].
     min_speed: float = 0.2
     max_steps: int = 150
+    # The paper's terms with other weights (RESULTS.md "A learner that drives"): with heading 5 and
+    # step cost -0.1 the heading term is ~90% of an arrival's return, a hit costs about one metre
+    # of progress, and the greedy boat orbits beside the goal; with 1 and -0.3 a hit is worth 12%
+    # of an arrival instead of 57%. USVEnv keeps the paper's weights as its own defaults.
+    heading_weight: float = 1.0
+    step_cost: float = -0.3
 
 
 @dataclass
@@ -81,7 +87,7 @@ class TrainConfig:
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
     seed: int = 0
     device: str = "cpu"
-    episodes: int = 1000  # training episodes (both collectors, after warm-up)
+    episodes: int = 600  # training episodes (both collectors, after warm-up)
     frames: Optional[int] = None  # optional frame budget; the run stops at whichever comes first
     logger: str = "csv"  # csv | tensorboard | none
     progress: bool = True  # progress bar (off automatically when CI=true)

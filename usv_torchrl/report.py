@@ -61,6 +61,8 @@ METRICS: tuple[tuple[str, str, tuple[str, ...], int], ...] = (
     ("forward_solved_episode", "forward alone solved episode", ("convergence", "forward_solved_episode"), 0),
     ("last100_success_forward", "last-100 success, forward", ("convergence", "last100_success_forward"), 2),
     ("last100_success_backward", "last-100 success, backward", ("convergence", "last100_success_backward"), 2),
+    ("worst100_success_forward", "worst 100 after solved, forward", ("convergence", "worst100_success_forward"), 2),
+    ("worst100_success_backward", "worst 100 after solved, backward", ("convergence", "worst100_success_backward"), 2),
     ("wall_time", "wall-clock (s)", ("wall_time",), 1),
 )
 CSV_FIELDS = ["algo", "scenario", "seeds", "seed_list", "failed"] + [

@@ -13,6 +13,8 @@ algo:
   name: ddpg
   label: DDPG (original)
   collectors: 1
+  n_steps: 1  # TD(0) and a plain critic: the original DDPG
+  critic_layer_norm: false
   noise:
     schedule: constant
     scale: 0.2

@@ -18,6 +18,9 @@ buffer_size: 500000
 warmup_frames: 0  # the controller is a sensible policy from the first step
 updates_per_frame: 0.5
 actor_start_updates: 2500  # the critic learns the controller's value first
+# TD(0) and a plain critic, as the shipped model was trained (models/generalist.pt)
+n_steps: 1
+critic_layer_norm: false
 noise:
   scale: 0.2
   floor: 0.05

@@ -19,6 +19,8 @@ env:
   num_envs: 32
   collision_penalty: -25.0
   goal_reward: 25.0
+  heading_weight: 5.0  # the paper's weights, as the shipped model was trained
+  step_cost: -0.1
 eval:
   interval_episodes: 1000
   suite_maps: 50

@@ -73,8 +73,12 @@ def build_mlp(
     hidden: Sequence[int],
     activation: str,
     final_init: float | None = None,
+    layer_norm: bool = False,
 ) -> MLP:
     """An ``MLP`` with ``hidden`` widths and ``activation`` (``algo.activation``).
+
+    ``layer_norm``: a ``LayerNorm`` after every hidden linear layer (before its activation). It
+    draws no random numbers, so the linear layers' initial weights are those of the plain MLP.
 
     ``final_init``: redraw the last layer's weights and biases from ``U(-final_init, final_init)``
     (after the default initialisation, weights first), e.g. ``FINAL_LAYER_INIT`` for a policy head.
@@ -87,6 +91,8 @@ def build_mlp(
         out_features=out_features,
         num_cells=hidden,
         activation_class=get_activation(activation),
+        norm_class=nn.LayerNorm if layer_norm else None,
+        norm_kwargs=[{"normalized_shape": h} for h in hidden] if layer_norm else None,
     )
     if final_init is not None:
         last = [m for m in mlp.modules() if isinstance(m, nn.Linear)][-1]
@@ -103,6 +109,7 @@ def build_ddpg_agent(
     critic_hidden: Sequence[int] = (256, 256),
     activation: str = "relu",
     device: torch.device | str = "cpu",
+    critic_layer_norm: bool = False,
 ) -> tuple[TensorDictSequential, ValueOperator]:
     """Build the DDPG actor and critic.
 
@@ -113,6 +120,7 @@ def build_ddpg_agent(
         actor_hidden, critic_hidden: hidden layer widths.
         activation: ``relu`` | ``tanh`` | ``elu`` | ``leaky_relu`` (``algo.activation``).
         device: where the parameters live.
+        critic_layer_norm: LayerNorm in the critic's hidden layers (``algo.critic_layer_norm``).
 
     Returns:
         ``(actor, critic)``. The actor reads ``"observation"`` and writes
@@ -132,6 +140,6 @@ def build_ddpg_agent(
 
     # MLP concatenates its positional inputs along the last dim, so the
     # ValueOperator's two in_keys become cat(observation, action).
-    critic_mlp = build_mlp(observation_dim + action_dim, 1, critic_hidden, activation)
+    critic_mlp = build_mlp(observation_dim + action_dim, 1, critic_hidden, activation, layer_norm=critic_layer_norm)
     critic = ValueOperator(critic_mlp, in_keys=["observation", "action"])
     return actor.to(device), critic.to(device)

@@ -85,12 +85,18 @@ class AlgoConfig:
     max_grad_norm: Optional[float] = None
     per: PERConfig = field(default_factory=PERConfig)
 
+    #: Keys added to the schema after checkpoints were first written, with the value every run
+    #: made before them had: a saved config without the key ran with that value, not the default.
+    ADDED_LATER: ClassVar[dict[str, Any]] = {}
+
     @classmethod
     def from_dict(cls, algo: Any) -> AlgoConfig:
         """This schema filled from an ``algo`` mapping: a composed ``DictConfig`` or the dict a checkpoint
         saved. Keys the schema lacks are dropped (checkpoints written before each family had its own
-        schema hold every family's blocks), missing keys take their defaults, and types are checked."""
+        schema hold every family's blocks), keys of ``ADDED_LATER`` it lacks take their old value,
+        other missing keys their defaults, and types are checked."""
         data = algo if isinstance(algo, dict) else OmegaConf.to_container(algo, resolve=True)
+        data = {**cls.ADDED_LATER, **data}
         schema = OmegaConf.structured(cls)
         return OmegaConf.to_object(OmegaConf.merge(schema, _schema_keys(schema, data)))
 

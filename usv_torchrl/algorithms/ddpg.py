@@ -14,16 +14,23 @@ This module also holds what the two learners share: the family's schema :class:`
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 from torchrl.data import Bounded
 
 from usv_torchrl.agents import build_ddpg_agent
 from usv_torchrl.agents.residual import ResidualActor, build_residual_actor
-from usv_torchrl.algorithms.base import ActionNoiseMixin, ActorCriticAlgoConfig, Algorithm
+from usv_torchrl.algorithms.base import ActionNoiseMixin, ActorCriticAlgoConfig, Algorithm, NoiseConfig
 from usv_torchrl.algorithms.imitation import EXPERT_KEY, Imitation, ImitationConfig
-from usv_torchrl.algorithms.loss import build_loss_module, build_optimizers, build_target_updater, update_step
-from usv_torchrl.algorithms.replay import build_replay_buffer
+from usv_torchrl.algorithms.loss import (
+    build_loss_forward,
+    build_loss_module,
+    build_optimizers,
+    build_target_updater,
+    set_adam_impl,
+    update_step,
+)
+from usv_torchrl.algorithms.replay import STEPS_KEY, build_replay_buffer, n_step_transitions
 from usv_torchrl.envs.usv_env import OBSERVATION_FIELDS, OBSTACLE_FIELDS, USVEnvConfig
 from usv_torchrl.errors import ConfigError
 
@@ -67,9 +74,22 @@ class DDPGAlgoConfig(ActorCriticAlgoConfig):
     Its defaults are the paper's method, ``improved_ddpg``."""
 
     actor_start_updates: int = 0  # critic-only updates first (the actor waits for a useful critic)
+    # n-step TD targets (1: the paper's TD(0)): the goal and a hit reach the critic's targets of
+    # the n - 1 steps before them in one update instead of n - 1 (``replay.n_step_transitions``).
+    n_steps: int = 3
+    critic_layer_norm: bool = True  # LayerNorm in the critic's hidden layers (bounds Q's features)
+    # The 1/step decay (paper Eq. 12) within the run's length: with decay_steps 2000 sigma was still
+    # 0.37 after 1000 episodes; 200 brings it near 0.2 by episode 600 (50 was faster to solve on one
+    # seed and left the backward boat unlearnt on another: RESULTS.md "A learner that drives").
+    noise: NoiseConfig = field(default_factory=lambda: NoiseConfig(decay_steps=200.0))
+
+    ADDED_LATER: ClassVar[dict[str, Any]] = {"n_steps": 1, "critic_layer_norm": False}
     td3: TD3Config = field(default_factory=TD3Config)
     imitation: ImitationConfig = field(default_factory=ImitationConfig)
     residual: ResidualConfig = field(default_factory=ResidualConfig)
+    # Cost of one gradient update (issue 12, BENCHMARKS.md); the defaults give bitwise TorchRL's own results.
+    optimizer_impl: str = "foreach"  # foreach (bitwise = for_loop) | for_loop | fused (faster, other rounding)
+    compile: bool = False  # torch.compile the loss forward (the 2nd update compiles; inductor caches it on disk)
 
 
 def configured_residual_actor(config: DDPGAlgoConfig, observation_dim: int, env_options: dict,
@@ -105,9 +125,15 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
         self.actor, self.critic = build_ddpg_agent(
             env.observation_dim, env.action_spec, actor_hidden=tuple(config.actor_hidden),
             critic_hidden=tuple(config.critic_hidden), activation=config.activation, device=device,
+            critic_layer_norm=bool(config.critic_layer_norm),
         )
         if config.residual.enabled:
             self.actor = configured_residual_actor(config, env.observation_dim, env.options(), device)
+        self.n_steps = int(config.n_steps)
+        if self.n_steps < 1:
+            raise ConfigError(f"algo.n_steps must be an int >= 1, got {config.n_steps!r}")
+        if self.n_steps > 1:
+            self.buffer_keys = (*self.buffer_keys, STEPS_KEY)
         self.add_noise(self.actor, env.action_spec, config.noise)
         p = config.per
         self.buffer = build_replay_buffer(size=int(config.buffer_size), batch_size=int(config.batch_size),
@@ -117,6 +143,13 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
 
     def collector_policy(self, i: int):
         return self.policy
+
+    def store(self, batches) -> None:
+        """The collectors' ``[N, T]`` batches into the buffer, as n-step transitions if ``algo.n_steps > 1``."""
+        for batch in batches:
+            batch = n_step_transitions(batch.select(*self.buffer_keys, strict=False), float(self.config.gamma),
+                                       self.n_steps)
+            self.buffer.extend(batch.select(*self.buffer_keys).reshape(-1))
 
     def state_dict(self, with_buffer: bool = False) -> dict[str, Any]:
         return {
@@ -134,6 +167,8 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
         self.loss.load_state_dict(state["loss"])
         self.actor_opt.load_state_dict(state["actor_opt"])
         self.critic_opt.load_state_dict(state["critic_opt"])
+        for opt in (self.actor_opt, self.critic_opt):  # the run's algo.optimizer_impl, not the checkpoint's
+            set_adam_impl(opt, self.config.optimizer_impl)
         self.noise.load_state_dict(state["noise"])
         self.updates = int(state.get("updates", 0))
         if state.get("buffer") is not None:
@@ -164,7 +199,9 @@ class DDPGAlgorithm(OffPolicyActorCritic):
         self.loss = build_loss_module(self.actor, self.critic, gamma=float(config.gamma))
         self.target_updater = build_target_updater(self.loss, tau=float(config.tau))
         self.actor_opt, self.critic_opt = build_optimizers(self.loss, config.actor_lr, config.critic_lr,
-                                                           weight_decay=config.weight_decay)
+                                                           weight_decay=config.weight_decay,
+                                                           impl=config.optimizer_impl)
+        self.loss_forward = build_loss_forward(self.loss, config.compile)
         self.imitation = None
         if config.imitation.enabled:
             if int(config.warmup_frames) > 0:
@@ -187,14 +224,15 @@ class DDPGAlgorithm(OffPolicyActorCritic):
         metrics: dict[str, float] = {}
         if int(im.demo_frames) > 0:
             demos = self.imitation.demonstrations(self.envs, int(im.demo_frames), self.buffer_keys)
-            self.buffer.extend(demos)
-            metrics["demo_frames"] = float(demos.shape[0])
+            self.store(demos)
+            metrics["demo_frames"] = float(sum(d.numel() for d in demos))
         for _ in range(int(im.pretrain_updates) if self.ready() else 0):
             sample = self.buffer.sample()
             metrics.update(update_step(
                 self.loss, self.actor_opt, self.critic_opt, self.target_updater, sample, self.buffer,
                 self.config.max_grad_norm,
                 actor_loss_fn=lambda td, b: self.imitation.actor_loss(td, b, rl_weight=0.0),
+                forward=self.loss_forward,
             ))
             metrics["bc_error"] = self.imitation.last_bc
         return metrics
@@ -208,7 +246,8 @@ class DDPGAlgorithm(OffPolicyActorCritic):
         self.updates += 1
         metrics = update_step(self.loss, self.actor_opt, self.critic_opt, self.target_updater, sample,
                               self.buffer, self.config.max_grad_norm, actor_loss_fn=actor_loss_fn,
-                              step_actor=self.updates > int(self.config.actor_start_updates))
+                              step_actor=self.updates > int(self.config.actor_start_updates),
+                              forward=self.loss_forward)
         if self.imitation is not None:
             metrics["bc_error"] = self.imitation.last_bc
         return metrics

@@ -88,8 +88,9 @@ class Imitation:
         return TensorDictSequential(self.labellers[i], policy)
 
     @torch.no_grad()
-    def demonstrations(self, envs: list[USVEnv], frames: int, keys) -> TensorDict:
-        """About ``frames`` demonstrator transitions (split over the envs' directions), flat."""
+    def demonstrations(self, envs: list[USVEnv], frames: int, keys) -> list[TensorDict]:
+        """About ``frames`` demonstrator transitions (split over the envs' directions): one ``[N, T]``
+        rollout per env, as a collector yields it (so the buffer stores them as it stores collected ones)."""
         out = []
         per_env = max(1, int(frames) // len(envs))
         for i, env in enumerate(envs):
@@ -99,8 +100,8 @@ class Imitation:
             steps = max(1, per_env // env.batch_size[0])
             policy = TensorDictSequential(self.labeller(demo_env), NoisyExpert(float(self.cfg.demo_noise)))
             td = demo_env.rollout(steps, policy, break_when_any_done=False)
-            out.append(td.select(*keys).reshape(-1))
-        return torch.cat(out)
+            out.append(td.select(*keys, strict=False))
+        return out
 
     def actor_loss(self, loss_td: TensorDictBase, batch: TensorDictBase,
                    rl_weight: float | None = None) -> torch.Tensor:

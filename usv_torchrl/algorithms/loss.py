@@ -26,6 +26,8 @@ the functions below rely on:
 
 from __future__ import annotations
 
+import time
+
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
@@ -37,9 +39,19 @@ from usv_torchrl.algorithms.replay import PRIORITY_KEY
 from usv_torchrl.errors import ConfigError
 
 __all__ = [
-    "build_loss_module", "build_optimizers", "build_target_updater", "optimizer_parameters",
-    "trainable_parameters", "update_step",
+    "ADAM_IMPLS", "ForeachSoftUpdate", "build_adam", "build_loss_forward", "build_loss_module",
+    "build_optimizers", "build_target_updater", "optimizer_parameters", "set_adam_impl", "trainable_parameters",
+    "update_step",
 ]
+
+#: ``algo.optimizer_impl`` -> the ``torch.optim.Adam`` flags. ``for_loop`` is what CPU Adam picks by
+#: default; ``foreach`` does the same per-tensor arithmetic in fewer calls (bitwise the same
+#: parameters); ``fused`` is one kernel per step whose rounding differs.
+ADAM_IMPLS: dict[str, dict[str, bool]] = {
+    "for_loop": {"foreach": False, "fused": False},
+    "foreach": {"foreach": True, "fused": False},
+    "fused": {"foreach": False, "fused": True},
+}
 
 
 def build_loss_module(
@@ -73,11 +85,40 @@ def build_loss_module(
     return loss
 
 
+class ForeachSoftUpdate(SoftUpdate):
+    """TorchRL's ``SoftUpdate`` with its per-tensor loop made one ``torch._foreach_lerp_`` call.
+
+    ``SoftUpdate.step`` runs ``target.data.lerp_(source.data, 1 - eps)`` over TensorDicts, one
+    Python-level ``lerp_`` per tensor (~0.2 ms for the 12 tensors of actor and critic); the
+    foreach call does the same ``lerp_`` on every pair (bitwise the same targets) in ~0.02 ms.
+    The pairs are gathered once, at the first step: the loss module's target and online tensors
+    are updated in place by the optimizers and by ``load_state_dict``, never replaced.
+    """
+
+    _pairs: tuple[list[torch.Tensor], list[torch.Tensor]] | None = None
+
+    def step(self) -> None:
+        if not self.initialized:
+            raise RuntimeError(f"{type(self).__name__} must be initialized (init_()) before step()")
+        if self._pairs is None:
+            targets, sources = [], []
+            for name, source in self._sources.items():
+                target = self._targets.get(f"target_{name}")
+                for key, leaf in source.items(True, True):
+                    if target.get(key).requires_grad:
+                        raise RuntimeError("the target parameter is part of a graph.")
+                    targets.append(target.get(key).data)
+                    sources.append(leaf.data)
+            self._pairs = (targets, sources)
+        torch._foreach_lerp_(*self._pairs, 1 - self.eps)
+
+
 def build_target_updater(loss: DDPGLoss, tau: float) -> SoftUpdate:
-    """Polyak averaging ``target <- (1 - tau) * target + tau * online``, applied by ``updater.step()``."""
+    """Polyak averaging ``target <- (1 - tau) * target + tau * online``, applied by ``updater.step()``
+    (:class:`ForeachSoftUpdate`: TorchRL's ``SoftUpdate``, bitwise, in one call)."""
     if not 0.0 < tau <= 1.0:
         raise ConfigError(f"algo.tau must be in (0, 1], got {tau}")
-    return SoftUpdate(loss, tau=float(tau))
+    return ForeachSoftUpdate(loss, tau=float(tau))
 
 
 def trainable_parameters(params) -> list[nn.Parameter]:
@@ -86,24 +127,84 @@ def trainable_parameters(params) -> list[nn.Parameter]:
     return [p for p in params.values(True, True) if isinstance(p, nn.Parameter) and p.requires_grad]
 
 
+def _adam_flags(impl: str) -> dict[str, bool]:
+    if impl not in ADAM_IMPLS:
+        raise ConfigError(f"algo.optimizer_impl: expected one of {sorted(ADAM_IMPLS)}, got {impl!r}")
+    return ADAM_IMPLS[impl]
+
+
+def build_adam(params, lr: float, weight_decay: float = 0.0, impl: str = "foreach") -> torch.optim.Adam:
+    """``torch.optim.Adam`` over ``params`` with the implementation ``impl`` (:data:`ADAM_IMPLS`)."""
+    return torch.optim.Adam(params, lr=float(lr), weight_decay=float(weight_decay), **_adam_flags(impl))
+
+
+def set_adam_impl(opt: torch.optim.Optimizer, impl: str) -> None:
+    """Put ``impl``'s flags back into every group of ``opt``: ``load_state_dict`` restores the flags
+    the checkpoint was saved with, and the run's ``algo.optimizer_impl`` should win."""
+    flags = _adam_flags(impl)
+    for group in opt.param_groups:
+        group.update(flags)
+
+
 def build_optimizers(
     loss: DDPGLoss,
     actor_lr: float,
     critic_lr: float,
     weight_decay: float = 0.0,
+    impl: str = "foreach",
 ) -> tuple[torch.optim.Adam, torch.optim.Adam]:
     """Two Adam optimizers: over the actor's parameters and over the critic's (no overlap).
 
-    The target copies are not optimized (they only follow by soft update).
+    The target copies are not optimized (they only follow by soft update). ``impl`` is
+    ``algo.optimizer_impl`` (:data:`ADAM_IMPLS`).
     """
     actor_params = trainable_parameters(loss.actor_network_params)
     critic_params = trainable_parameters(loss.value_network_params)
     actor_ids = {id(p) for p in actor_params}
     if any(id(p) in actor_ids for p in critic_params):
         raise ValueError("the actor and the critic share parameters; DDPG here expects separate networks")
-    actor_opt = torch.optim.Adam(actor_params, lr=float(actor_lr), weight_decay=float(weight_decay))
-    critic_opt = torch.optim.Adam(critic_params, lr=float(critic_lr), weight_decay=float(weight_decay))
+    actor_opt = build_adam(actor_params, actor_lr, weight_decay, impl)
+    critic_opt = build_adam(critic_params, critic_lr, weight_decay, impl)
     return actor_opt, critic_opt
+
+
+class _CompiledForward:
+    """``torch.compile(forward)``, called eagerly once first (TorchRL's losses set lazy attributes on
+    their first call, which would otherwise make the compiled code recompile at the second).
+    ``compile_seconds`` is the wall time of the compiling call.
+
+    Meant for one learner per process: the compiled code is guarded on the learner's parameters, so
+    a second learner of the same loss class compiles again (and after dynamo's ``recompile_limit``
+    of them, runs eagerly). On the 2-core CPU VM it is slower than eager (BENCHMARKS.md): inductor's
+    CPU kernel that stores ReLU's backward mask as bools takes ~0.5 ms where eager takes ~0.02 ms,
+    and evaluating the guards of TorchRL's loss costs ~0.3 ms a call."""
+
+    def __init__(self, forward) -> None:
+        self.eager = forward
+        # fallback_random: inductor draws random numbers with ATen's generator, as eager does (TD3's
+        # target-smoothing noise), so a compiled run follows the eager run's random stream.
+        self.compiled = torch.compile(forward, dynamic=False, options={"fallback_random": True})
+        self.calls = 0
+        self.compile_seconds: float | None = None
+
+    def __call__(self, batch: TensorDictBase):
+        self.calls += 1
+        if self.calls == 1:
+            return self.eager(batch)
+        if self.calls == 2:
+            start = time.perf_counter()
+            out = self.compiled(batch)
+            self.compile_seconds = time.perf_counter() - start
+            return out
+        return self.compiled(batch)
+
+
+def build_loss_forward(loss, compile: bool = False):
+    """What an update calls on its batch: the TorchRL loss module itself, or, if ``compile``
+    (``algo.compile``), that module compiled with ``torch.compile``."""
+    if not isinstance(compile, bool):
+        raise ConfigError(f"algo.compile must be true or false, got {compile!r}")
+    return _CompiledForward(loss) if compile else loss
 
 
 def optimizer_parameters(opt: torch.optim.Optimizer) -> list[torch.Tensor]:
@@ -121,6 +222,7 @@ def update_step(
     max_grad_norm: float | None = None,
     actor_loss_fn=None,
     step_actor: bool = True,
+    forward=None,
 ) -> dict[str, float]:
     """One DDPG gradient step on a sampled ``batch``, then soft target update and priority write-back.
 
@@ -138,9 +240,10 @@ def update_step(
 
     ``actor_loss_fn(loss_td, batch) -> tensor`` replaces the actor loss (imitation adds a
     behaviour-cloning term to it); it must put gradients on the actor only. With
-    ``step_actor=False`` only the critic (and the targets) move.
+    ``step_actor=False`` only the critic (and the targets) move. ``forward`` replaces ``loss`` as
+    the callable that computes the losses (:func:`build_loss_forward`).
     """
-    loss_td = loss(batch)
+    loss_td = (loss if forward is None else forward)(batch)
     loss_actor = loss_td["loss_actor"] if actor_loss_fn is None else actor_loss_fn(loss_td, batch)
     loss_value = loss_td["loss_value"]
 

@@ -20,12 +20,43 @@ Usage::
 from __future__ import annotations
 
 import torch
+from tensordict import TensorDictBase
 from torchrl.data import LazyMemmapStorage, LazyTensorStorage, TensorDictPrioritizedReplayBuffer
+from torchrl.data.postprocs import MultiStep
 
-__all__ = ["PRIORITY_KEY", "anneal_beta", "build_replay_buffer"]
+__all__ = ["PRIORITY_KEY", "STEPS_KEY", "anneal_beta", "build_replay_buffer", "n_step_transitions"]
 
 #: The key holding the per-sample priority |delta| (DDPGLoss's own "td_error" is delta^2).
 PRIORITY_KEY = "td_abs_error"
+#: How many env steps an n-step transition spans; TorchRL's TD(0) estimator discounts its
+#: bootstrap by ``gamma ** steps_to_next_obs`` when the key is present.
+STEPS_KEY = "steps_to_next_obs"
+
+
+def n_step_transitions(batch: TensorDictBase, gamma: float, n_steps: int) -> TensorDictBase:
+    """The ``[N, T]`` collector batch as n-step transitions (TorchRL's ``MultiStep``), terminal-safe.
+
+    Each step ``t`` keeps its observation and action; ``("next", "reward")`` becomes
+    ``sum_k gamma^k r_{t+k}`` over up to ``n_steps`` steps of the same episode, ``("next", ...)``
+    the state after the last of them, and ``steps_to_next_obs`` their number (windows stop at an
+    episode end and at the end of the batch, so a window may be shorter than ``n_steps``).
+
+    ``MultiStep`` leaves the done keys of step ``t`` in place; a window that ends on a terminal
+    step (a hit or the goal) would then bootstrap from the terminal state. The done keys are
+    therefore gathered from the window's last step too.
+    """
+    if n_steps == 1:
+        return batch
+    done_keys = [("next", k) for k in ("done", "terminated", "truncated") if ("next", k) in batch.keys(True)]
+    out = MultiStep(gamma=float(gamma), n_steps=int(n_steps))(batch)
+    last = torch.arange(batch.shape[-1]).expand(batch.shape) + out.get(STEPS_KEY) - 1
+    for key in done_keys:
+        flag = batch.get(key)
+        out.set(key, flag.gather(-2, last.unsqueeze(-1).expand_as(flag)) if flag.ndim > last.ndim
+                else flag.gather(-1, last))
+    for key in ("gamma", "nonterminal", ("next", "original_reward")):
+        out.del_(key)
+    return out
 
 
 def build_replay_buffer(

@@ -18,13 +18,18 @@ critics) under ``"td_error"``.
 
 from __future__ import annotations
 
-import torch
 from torch import nn
 from torchrl.data import Bounded
-from torchrl.objectives import SoftUpdate, TD3Loss, ValueEstimators
+from torchrl.objectives import TD3Loss, ValueEstimators
 
 from usv_torchrl.algorithms.ddpg import DDPGAlgoConfig, OffPolicyActorCritic
-from usv_torchrl.algorithms.loss import optimizer_parameters, trainable_parameters
+from usv_torchrl.algorithms.loss import (
+    build_adam,
+    build_loss_forward,
+    build_target_updater,
+    optimizer_parameters,
+    trainable_parameters,
+)
 from usv_torchrl.algorithms.replay import PRIORITY_KEY
 from usv_torchrl.errors import ConfigError
 
@@ -58,12 +63,13 @@ class TD3Algorithm(OffPolicyActorCritic):
         action_spec = Bounded(spec.space.low[0], spec.space.high[0], shape=(2,))
         self.loss = build_td3_loss(self.actor, self.critic, action_spec, float(config.gamma),
                                    float(td3.policy_noise), float(td3.noise_clip))
-        self.target_updater = SoftUpdate(self.loss, tau=float(config.tau))
+        self.target_updater = build_target_updater(self.loss, tau=float(config.tau))
         actor_params = trainable_parameters(self.loss.actor_network_params)
         critic_params = trainable_parameters(self.loss.qvalue_network_params)
-        wd = float(config.weight_decay)
-        self.actor_opt = torch.optim.Adam(actor_params, lr=float(config.actor_lr), weight_decay=wd)
-        self.critic_opt = torch.optim.Adam(critic_params, lr=float(config.critic_lr), weight_decay=wd)
+        wd, impl = float(config.weight_decay), config.optimizer_impl
+        self.actor_opt = build_adam(actor_params, config.actor_lr, wd, impl)
+        self.critic_opt = build_adam(critic_params, config.critic_lr, wd, impl)
+        self.loss_forward = build_loss_forward(self.loss, config.compile)
         self.policy_delay = int(td3.policy_delay)
         if self.policy_delay < 1:
             raise ConfigError(f"algo.td3.policy_delay must be >= 1, got {self.policy_delay}")
@@ -71,7 +77,7 @@ class TD3Algorithm(OffPolicyActorCritic):
     def update(self, progress: float) -> dict[str, float]:
         """One critic step; every ``policy_delay``-th call also an actor step and the target update."""
         batch = self.replay_sample(progress)
-        out = self.loss(batch)
+        out = self.loss_forward(batch)
         self.updates += 1
         actor_turn = self.updates % self.policy_delay == 0
         self.actor_opt.zero_grad(set_to_none=True)

@@ -329,11 +329,39 @@ def convergence_report(
     out["forward_solved_frames"] = _at(ev.get("frames"), forward_row, int)
     out["evaluations"] = int(len(ev["episode"])) if ev and "episode" in ev else 0
     out.update(last_success_by_direction(log, idx))
+    out.update(worst_window_after(log, idx, out["forward_solved_episode"]))
     return out
 
 
 #: train-phase episodes of each direction over which ``last100_success_*`` is taken
 LAST_EPISODES = 100
+
+
+def _direction_success(log: dict[str, np.ndarray], train_rows: np.ndarray):
+    """``(name, success of that direction's train episodes, their train-episode numbers)`` per direction."""
+    direction = np.asarray(log["direction"]).astype(str)[train_rows]
+    success = np.asarray(log["success"]).astype(bool)[train_rows]
+    for name, codes in (("forward", ("forward", "0")), ("backward", ("backward", "1"))):
+        mine = np.isin(direction, codes)
+        yield name, success[mine], np.flatnonzero(mine)
+
+
+def worst_window_after(log: dict[str, np.ndarray], train_rows: np.ndarray,
+                       solved_episode: int | None) -> dict[str, float | None]:
+    """The collapse check: the lowest training success rate over any ``LAST_EPISODES`` consecutive
+    train-phase episodes of each direction that finished after the forward boat was stably solved
+    (``forward_solved_episode``; train episodes are numbered from 0 over both directions, as the
+    evaluations count them): ``worst100_success_forward`` / ``worst100_success_backward``.
+    ``None`` when the run was never stably solved or fewer than ``LAST_EPISODES`` episodes follow."""
+    out: dict[str, float | None] = {"worst100_success_forward": None, "worst100_success_backward": None}
+    if solved_episode is None or "success" not in log or "direction" not in log or not train_rows.size:
+        return out
+    for name, success, number in _direction_success(log, train_rows):
+        after = success[number >= int(solved_episode)].astype(np.float64)
+        if after.size >= LAST_EPISODES:
+            window = np.convolve(after, np.ones(LAST_EPISODES), mode="valid") / LAST_EPISODES
+            out[f"worst100_success_{name}"] = float(window.min())
+    return out
 
 
 def last_success_by_direction(log: dict[str, np.ndarray], train_rows: np.ndarray) -> dict[str, float | None]:
@@ -343,10 +371,7 @@ def last_success_by_direction(log: dict[str, np.ndarray], train_rows: np.ndarray
     out: dict[str, float | None] = {"last100_success_forward": None, "last100_success_backward": None}
     if "success" not in log or "direction" not in log or not train_rows.size:
         return out
-    direction = np.asarray(log["direction"]).astype(str)[train_rows]
-    success = np.asarray(log["success"]).astype(bool)[train_rows]
-    for name, codes in (("forward", ("forward", "0")), ("backward", ("backward", "1"))):
-        mine = success[np.isin(direction, codes)]
-        if mine.size:
-            out[f"last100_success_{name}"] = float(mine[-LAST_EPISODES:].mean())
+    for name, success, _ in _direction_success(log, train_rows):
+        if success.size:
+            out[f"last100_success_{name}"] = float(success[-LAST_EPISODES:].mean())
     return out
