@@ -7,7 +7,10 @@ defaults:
   - _self_
 
 seed: 0
-episodes: 600
+# A budget of experience, not of episodes: on dense maps most early episodes end in a hit after
+# 10-20 steps, and 600 episodes there were 7,000-9,000 frames (RESULTS.md "A learner that drives").
+frames: 20000
+episodes: 100000  # the frame budget ends the run
 threads: 1
 env:
   # The reward's potential shaping discounts as the learner does (Ng et al. 1999: shaping with

@@ -87,8 +87,8 @@ class TrainConfig:
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
     seed: int = 0
     device: str = "cpu"
-    episodes: int = 600  # training episodes (both collectors, after warm-up)
-    frames: Optional[int] = None  # optional frame budget; the run stops at whichever comes first
+    episodes: int = 100_000  # training episodes (both collectors, after warm-up): a cap; the frame budget ends the run
+    frames: Optional[int] = 20_000  # frame budget (warm-up included); the run stops at whichever comes first
     logger: str = "csv"  # csv | tensorboard | none
     progress: bool = True  # progress bar (off automatically when CI=true)
     threads: Optional[int] = None  # torch threads (default: torch's choice)

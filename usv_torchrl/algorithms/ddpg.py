@@ -79,7 +79,7 @@ class DDPGAlgoConfig(ActorCriticAlgoConfig):
     n_steps: int = 3
     critic_layer_norm: bool = True  # LayerNorm in the critic's hidden layers (bounds Q's features)
     # The 1/step decay (paper Eq. 12) within the run's length: with decay_steps 2000 sigma was still
-    # 0.37 after 1000 episodes; 200 brings it near 0.2 by episode 600 (50 was faster to solve on one
+    # 0.37 after 1000 episodes; 200 brings it to 0.26 by episode 600 (50 was faster to solve on one
     # seed and left the backward boat unlearnt on another: RESULTS.md "A learner that drives").
     noise: NoiseConfig = field(default_factory=lambda: NoiseConfig(decay_steps=200.0))
 
