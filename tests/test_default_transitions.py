@@ -1,0 +1,90 @@
+"""Maps without vessels or a current step exactly as before vessels and currents existed.
+
+``tests/data/default_transitions.pt`` holds rollouts recorded at commit 5a42f21 (the base of the
+vessels work, before any of it) by ``python tests/test_default_transitions.py --record``, on CPU
+with one torch thread. The test replays the same rollouts and asks for bit-identical tensors: every
+key of every transition (observation, state, reward and its terms, done flags), with automatic
+partial resets, both search directions, per-reset map sampling and route guidance. The new options
+left at their defaults and set to their defaults explicitly must give the same bits.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import torch
+
+from usv_torchrl.envs import USVEnv
+from usv_torchrl.resources import conf_dir
+from usv_torchrl.scenario import Scenario
+
+RECORDING = Path(__file__).parent / "data" / "default_transitions.pt"
+STEPS = 60
+
+
+def _maps() -> dict[str, Scenario]:
+    return {name: Scenario.from_yaml(conf_dir() / "scenario" / f"{name}.yaml")
+            for name in ("paper_20x20", "open_20x20", "paper_triangles")}
+
+
+def _cases(maps: dict[str, Scenario]) -> dict[str, tuple[list[Scenario], dict]]:
+    return {
+        "paper_both": ([maps["paper_20x20"]], dict(direction="both", max_steps=25)),
+        "pool_route": (
+            list(maps.values()),
+            dict(direction="both", max_steps=30, map_sampling="per_reset", guidance="route",
+                 initial_heading=[-90.0, 90.0], initial_heading_noise_deg=10.0, k_nearest=3),
+        ),
+        # steered at the goal, so that boats arrive (the goal-entry cut) and reset
+        "open_seek": ([maps["open_20x20"]], dict(direction="both", max_steps=60, seek=True)),
+    }
+
+
+def rollout(scenarios: list[Scenario], options: dict) -> dict[str, torch.Tensor]:
+    """A seeded random-action rollout of 6 boats, flattened to ``{key: tensor}``."""
+    options = dict(options)
+    direction, seek = options.pop("direction"), options.pop("seek", False)
+    env = USVEnv(scenarios, batch_size=[6], direction=direction, **options)
+    env.set_seed(3)
+    actions = torch.rand(STEPS, 6, 2, generator=torch.Generator().manual_seed(7)) * 2 - 1
+    it = iter(actions)
+
+    def policy(td):
+        action = next(it)
+        if seek:  # steer by the sine of the goal bearing (observation[:, 6]), full ahead
+            action = torch.stack((3.0 * td["observation"][:, 6], torch.ones(6)), -1).clamp(-1, 1)
+        return td.set("action", action)
+
+    td = env.rollout(STEPS, policy=policy, break_when_any_done=False)
+    return {".".join(k) if isinstance(k, tuple) else k: v.clone()
+            for k, v in td.items(include_nested=True, leaves_only=True)}
+
+
+def record() -> None:
+    torch.set_num_threads(1)
+    maps = _maps()
+    data = {name: rollout(s, o) for name, (s, o) in _cases(maps).items()}
+    RECORDING.parent.mkdir(exist_ok=True)
+    torch.save(data, RECORDING)
+    print(f"wrote {RECORDING}: {', '.join(f'{k} ({len(v)} keys)' for k, v in data.items())}")
+
+
+def _assert_same(name: str, got: dict, want: dict) -> None:
+    assert sorted(got) == sorted(want), f"{name}: keys differ: {sorted(set(got) ^ set(want))}"
+    for key, w in want.items():
+        g = got[key]
+        what = f"{name}.{key}: {g.dtype}{list(g.shape)} != {w.dtype}{list(w.shape)}"
+        assert g.dtype == w.dtype and g.shape == w.shape, what
+        assert torch.equal(g, w), f"{name}.{key}: not bit-identical (max diff {(g.double() - w.double()).abs().max()})"
+
+
+def test_default_rollouts_are_bit_identical_to_the_recording():
+    want = torch.load(RECORDING)
+    maps = _maps()
+    for name, (scenarios, options) in _cases(maps).items():
+        _assert_same(name, rollout(scenarios, options), want[name])
+
+
+if __name__ == "__main__" and "--record" in sys.argv:
+    record()
