@@ -10,12 +10,26 @@ reference path, and matplotlib is slow to import, so it is imported on demand) a
 from usv_torchrl.scenario.errors import ScenarioError
 from usv_torchrl.scenario.free_water import NoPathError
 from usv_torchrl.scenario.generator import GenerationError, random_scenario, random_scenarios
-from usv_torchrl.scenario.schema import MAX_COORDINATE, OBSTACLE_KINDS, Circle, Obstacle, Polygon, Rect, Scenario
+from usv_torchrl.scenario.schema import (
+    MAX_COORDINATE,
+    OBSTACLE_KINDS,
+    VESSEL_BEHAVIOURS,
+    Circle,
+    Current,
+    Obstacle,
+    Polygon,
+    Rect,
+    Scenario,
+    Vessel,
+    Vortex,
+)
 
 __all__ = [
     "MAX_COORDINATE",
     "OBSTACLE_KINDS",
+    "VESSEL_BEHAVIOURS",
     "Circle",
+    "Current",
     "GenerationError",
     "NoPathError",
     "Obstacle",
@@ -23,6 +37,8 @@ __all__ = [
     "Rect",
     "Scenario",
     "ScenarioError",
+    "Vessel",
+    "Vortex",
     "random_scenario",
     "random_scenarios",
 ]

@@ -1,4 +1,4 @@
-"""The scenario (map) schema: obstacles, :class:`Scenario`, validation and YAML I/O.
+"""The scenario (map) schema: obstacles, vessels, the current, :class:`Scenario`, validation and YAML I/O.
 
 A scenario file is the user-facing contract of the whole pipeline, so parsing is strict:
 every problem is reported as a :class:`ScenarioError` whose message names the file, the
@@ -15,6 +15,12 @@ fixed. The format is described in ``docs/scenarios.md``::
       - circle: {center: [6, 5], radius: 1.0}
       - rect: {min: [9, 9], max: [11, 12]}
       - polygon: [[14, 3], [16, 3], [15, 5]]
+    vessels:                   # optional: other ships, moved by the simulator
+      - {start: [2, 18], heading_deg: -45, speed: 0.5, radius: 0.6, behaviour: constant}
+      - {start: [18, 2], speed: 0.4, radius: 0.6, behaviour: route, waypoints: [[10, 6], [2, 8]]}
+    current:                   # optional: the water's velocity field (m/s), added to the boat's motion
+      uniform: [0.1, 0.0]
+      vortices: [{center: [10, 10], strength: 3.0, radius: 2.0}]   # Rankine cores
 
 Constructing the dataclasses directly (as the generator does) only normalises types; call
 :meth:`Scenario.validate` to run the geometric checks on such an object.
@@ -57,6 +63,10 @@ __all__ = [
     "ScenarioError",
     "OBSTACLE_KINDS",
     "DEFAULT_CIRCLE_SEGMENTS",
+    "VESSEL_BEHAVIOURS",
+    "Vessel",
+    "Vortex",
+    "Current",
 ]
 
 Point2 = tuple[float, float]
@@ -204,6 +214,100 @@ def _obstacle_reach(o: Obstacle) -> tuple[str, float]:
 
 
 # --------------------------------------------------------------------------------------
+# vessels and the current
+# --------------------------------------------------------------------------------------
+
+#: How a vessel moves: ``constant`` keeps its course and speed; ``route`` heads for each of its
+#: waypoints in turn at its speed, then keeps the course of its last leg.
+VESSEL_BEHAVIOURS = ("constant", "route")
+
+
+@dataclass(frozen=True)
+class Vessel:
+    """Another ship: a disk of ``radius`` moving at ``speed`` (m/s) from ``start``.
+
+    ``heading_deg`` (world angle, counter-clockwise from +x) is the course of a ``constant``
+    vessel; a ``route`` vessel has none of its own (it heads for its next waypoint), so its
+    ``heading_deg`` is None.
+    """
+
+    start: Point2
+    heading_deg: float | None
+    speed: float
+    radius: float
+    behaviour: str = "constant"
+    waypoints: tuple[Point2, ...] = ()
+
+    def __post_init__(self):
+        object.__setattr__(self, "start", _as_point(self.start))
+        if self.heading_deg is not None:
+            object.__setattr__(self, "heading_deg", float(self.heading_deg))
+        object.__setattr__(self, "speed", float(self.speed))
+        object.__setattr__(self, "radius", float(self.radius))
+        object.__setattr__(self, "waypoints", tuple(_as_point(w) for w in self.waypoints))
+
+    def to_dict(self) -> dict:
+        d: dict[str, Any] = {"start": list(self.start)}
+        if self.heading_deg is not None:
+            d["heading_deg"] = self.heading_deg
+        d.update(speed=self.speed, radius=self.radius, behaviour=self.behaviour)
+        if self.waypoints:
+            d["waypoints"] = [list(w) for w in self.waypoints]
+        return d
+
+
+@dataclass(frozen=True)
+class Vortex:
+    """A Rankine vortex: solid-body rotation inside ``radius``, a free vortex outside.
+
+    ``strength`` is the circulation (m^2/s, counter-clockwise when positive): the tangential speed
+    is ``strength / (2 pi r)`` at distance ``r >= radius`` from ``center``, and grows linearly from
+    0 at the centre to its peak ``strength / (2 pi radius)`` at the core's edge.
+    """
+
+    center: Point2
+    strength: float
+    radius: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "center", _as_point(self.center))
+        object.__setattr__(self, "strength", float(self.strength))
+        object.__setattr__(self, "radius", float(self.radius))
+
+    @property
+    def peak_speed(self) -> float:
+        return abs(self.strength) / (2.0 * math.pi * self.radius)
+
+    def to_dict(self) -> dict:
+        return {"center": list(self.center), "strength": self.strength, "radius": self.radius}
+
+
+@dataclass(frozen=True)
+class Current:
+    """The water's velocity (m/s): a ``uniform`` drift plus the field of each vortex."""
+
+    uniform: Point2 = (0.0, 0.0)
+    vortices: tuple[Vortex, ...] = ()
+
+    def __post_init__(self):
+        object.__setattr__(self, "uniform", _as_point(self.uniform))
+        object.__setattr__(self, "vortices", tuple(self.vortices))
+
+    @property
+    def max_speed_bound(self) -> float:
+        """An upper bound of the current's speed anywhere: the drift plus every vortex at its peak."""
+        return math.hypot(*self.uniform) + sum(v.peak_speed for v in self.vortices)
+
+    def to_dict(self) -> dict:
+        d: dict[str, Any] = {}
+        if self.uniform != (0.0, 0.0) or not self.vortices:
+            d["uniform"] = list(self.uniform)
+        if self.vortices:
+            d["vortices"] = [v.to_dict() for v in self.vortices]
+        return d
+
+
+# --------------------------------------------------------------------------------------
 # YAML loading: strict about duplicates, lenient about YAML 1.1's float spelling
 # --------------------------------------------------------------------------------------
 
@@ -265,7 +369,9 @@ _Dumper.add_representer(
 # field parsing
 # --------------------------------------------------------------------------------------
 
-_TOP_KEYS = ("name", "size", "start", "goal", "goal_radius", "safety_radius", "obstacles")
+_TOP_KEYS = ("name", "size", "start", "goal", "goal_radius", "safety_radius", "obstacles", "vessels", "current")
+_VESSEL_KEYS = ("start", "heading_deg", "speed", "radius", "behaviour", "waypoints")
+_VORTEX_KEYS = ("center", "strength", "radius")
 _REQUIRED_TOP_KEYS = ("size", "start", "goal")
 
 
@@ -391,6 +497,59 @@ class _Parser:
             self.fail(field, f"is not a simple polygon ({explain_validity(shape)})")
         return Polygon(vertices=verts)
 
+    # -- vessels and the current --------------------------------------------------------
+
+    def vessel(self, item: Any, field: str) -> Vessel:
+        body = self.mapping(item, field)
+        self.keys(body, _VESSEL_KEYS, ("start", "speed", "radius", "behaviour"), field)
+        behaviour = body["behaviour"]
+        if behaviour not in VESSEL_BEHAVIOURS:
+            hint = difflib.get_close_matches(str(behaviour), VESSEL_BEHAVIOURS, n=1)
+            sug = f"; did you mean {hint[0]!r}?" if hint else ""
+            self.fail(f"{field}.behaviour",
+                      f"unknown behaviour {behaviour!r} (allowed: {', '.join(VESSEL_BEHAVIOURS)}){sug}")
+        start = self.point(body["start"], f"{field}.start")
+        speed = self.non_negative(body["speed"], f"{field}.speed")
+        radius = self.positive(body["radius"], f"{field}.radius")
+        heading, waypoints = None, ()
+        if behaviour == "constant":
+            if "waypoints" in body:
+                self.fail(f"{field}.waypoints", "only a vessel with behaviour: route has waypoints")
+            if "heading_deg" not in body:
+                self.fail(field, "missing required key 'heading_deg' (the course of a constant vessel)")
+            heading = self.number(body["heading_deg"], f"{field}.heading_deg")
+        else:
+            if "heading_deg" in body:
+                self.fail(f"{field}.heading_deg",
+                          "a route vessel heads for its next waypoint: give heading_deg only with behaviour: constant")
+            if "waypoints" not in body:
+                self.fail(field, "missing required key 'waypoints' (behaviour: route)")
+            raw = body["waypoints"]
+            if not isinstance(raw, (list, tuple)) or not raw:
+                self.fail(f"{field}.waypoints", f"must be a non-empty list of [x, y], got {raw!r}")
+            waypoints = tuple(self.point(w, f"{field}.waypoints[{i}]") for i, w in enumerate(raw))
+        return Vessel(start=start, heading_deg=heading, speed=speed, radius=radius, behaviour=behaviour,
+                      waypoints=waypoints)
+
+    def current(self, item: Any, field: str) -> Current:
+        body = self.mapping(item, field)
+        self.keys(body, ("uniform", "vortices"), (), field)
+        if not body:
+            self.fail(field, "must give uniform and/or vortices (leave current out for still water)")
+        uniform = self.point(body["uniform"], f"{field}.uniform") if "uniform" in body else (0.0, 0.0)
+        raw = body.get("vortices", [])
+        if not isinstance(raw, (list, tuple)):
+            self.fail(f"{field}.vortices", f"must be a list, got {type(raw).__name__}")
+        vortices = []
+        for i, v in enumerate(raw):
+            where = f"{field}.vortices[{i}]"
+            v = self.mapping(v, where)
+            self.keys(v, _VORTEX_KEYS, _VORTEX_KEYS, where)
+            vortices.append(Vortex(center=self.point(v["center"], f"{where}.center"),
+                                   strength=self.number(v["strength"], f"{where}.strength"),
+                                   radius=self.positive(v["radius"], f"{where}.radius")))
+        return Current(uniform=uniform, vortices=tuple(vortices))
+
 
 # --------------------------------------------------------------------------------------
 # the scenario
@@ -413,6 +572,8 @@ class Scenario:
     goal_radius: float = 0.5
     safety_radius: float = 0.0
     name: str | None = None
+    vessels: tuple[Vessel, ...] = ()
+    current: Current | None = None
 
     def __post_init__(self):
         # normalise types only (lists -> tuples, ints -> floats) so that equality and
@@ -427,6 +588,13 @@ class Scenario:
         object.__setattr__(self, "obstacles", obstacles)
         object.__setattr__(self, "goal_radius", float(self.goal_radius))
         object.__setattr__(self, "safety_radius", float(self.safety_radius))
+        vessels = tuple(self.vessels)
+        for i, v in enumerate(vessels):
+            if not isinstance(v, Vessel):
+                raise TypeError(f"vessels[{i}] must be a Vessel, got {v!r}")
+        object.__setattr__(self, "vessels", vessels)
+        if self.current is not None and not isinstance(self.current, Current):
+            raise TypeError(f"current must be a Current or None, got {self.current!r}")
 
     # -- properties ---------------------------------------------------------------------
 
@@ -471,6 +639,11 @@ class Scenario:
         d["goal_radius"] = self.goal_radius
         d["safety_radius"] = self.safety_radius
         d["obstacles"] = [o.to_dict() for o in self.obstacles]
+        # written only when present, so that files of maps without them are as before
+        if self.vessels:
+            d["vessels"] = [v.to_dict() for v in self.vessels]
+        if self.current is not None:
+            d["current"] = self.current.to_dict()
         return d
 
     def to_yaml(self, path: str | Path, header: str | None = None) -> Path:
@@ -486,6 +659,10 @@ class Scenario:
             for o in d["obstacles"]
             for kind, body in o.items()
         ]
+        if "vessels" in d:  # one vessel per line
+            d["vessels"] = [_FlowDict(v) for v in d["vessels"]]
+        if "current" in d and "vortices" in d["current"]:
+            d["current"]["vortices"] = [_FlowDict(v) for v in d["current"]["vortices"]]
         text = yaml.dump(d, Dumper=_Dumper, sort_keys=False, default_flow_style=None, width=1000)
         if header:
             text = "".join(f"# {line}".rstrip() + "\n" for line in header.splitlines()) + text
@@ -528,6 +705,13 @@ class Scenario:
         if not isinstance(raw_obstacles, (list, tuple)):
             p.fail("obstacles", f"must be a list, got {type(raw_obstacles).__name__}")
         obstacles = tuple(p.obstacle(o, f"obstacles[{i}]") for i, o in enumerate(raw_obstacles))
+        raw_vessels = d.get("vessels")
+        if raw_vessels is None:
+            raw_vessels = []
+        if not isinstance(raw_vessels, (list, tuple)):
+            p.fail("vessels", f"must be a list, got {type(raw_vessels).__name__}")
+        vessels = tuple(p.vessel(v, f"vessels[{i}]") for i, v in enumerate(raw_vessels))
+        current = p.current(d["current"], "current") if d.get("current") is not None else None
 
         scenario = cls(
             size=size,
@@ -537,6 +721,8 @@ class Scenario:
             goal_radius=goal_radius,
             safety_radius=safety,
             name=name,
+            vessels=vessels,
+            current=current,
         )
         scenario.validate(source=source, check_path=check_path)
         return scenario
@@ -609,6 +795,8 @@ class Scenario:
                         f"{_fmt_pt(pt)} lies inside (or on the edge of) obstacles[{i}] "
                         f"({self.obstacles[i].kind}){infl}",
                     )
+        self._validate_vessels(p)
+        self._validate_current(p)
         if check_path and not path_exists(self):
             raise NoPathError(
                 f"no collision-free path from start {_fmt_pt(self.start)} to goal "
@@ -616,3 +804,64 @@ class Scenario:
                 source=source,
             )
         return self
+
+    def _validate_vessels(self, p: _Parser) -> None:
+        """Vessel values in range, in float32's precision, and clear of the boat's start and goal."""
+        for i, v in enumerate(self.vessels):
+            field = f"vessels[{i}]"
+            if v.behaviour not in VESSEL_BEHAVIOURS:
+                p.fail(f"{field}.behaviour", f"must be one of {', '.join(VESSEL_BEHAVIOURS)}, got {v.behaviour!r}")
+            if not (math.isfinite(v.speed) and v.speed >= 0):
+                p.fail(f"{field}.speed", f"must be a finite number >= 0, got {_fmt(v.speed)}")
+            if not (math.isfinite(v.radius) and v.radius > 0):
+                p.fail(f"{field}.radius", f"must be a finite number > 0, got {_fmt(v.radius)}")
+            points = [("start", v.start)] + [(f"waypoints[{j}]", w) for j, w in enumerate(v.waypoints)]
+            for label, pt in points:
+                for axis, name in ((0, "x"), (1, "y")):
+                    if not abs(pt[axis]) <= MAX_COORDINATE:
+                        p.fail(f"{field}.{label}", _precision_problem(pt[axis], name))
+            if v.behaviour == "constant":
+                if v.heading_deg is None or not math.isfinite(v.heading_deg):
+                    p.fail(f"{field}.heading_deg", f"a constant vessel needs a finite course, got {v.heading_deg!r}")
+                if v.waypoints:
+                    p.fail(f"{field}.waypoints", "only a vessel with behaviour: route has waypoints")
+            else:
+                if v.heading_deg is not None:
+                    p.fail(f"{field}.heading_deg",
+                           "a route vessel heads for its next waypoint: give heading_deg only with behaviour: constant")
+                if not v.waypoints:
+                    p.fail(f"{field}.waypoints", "a route vessel needs at least one waypoint")
+                # a zero-length leg has no course
+                for j, (a, b) in enumerate(zip((v.start, *v.waypoints), v.waypoints)):
+                    if a == b:
+                        what = "the start" if j == 0 else f"waypoints[{j - 1}]"
+                        p.fail(f"{field}.waypoints[{j}]", f"{_fmt_pt(b)} repeats {what}")
+            # A vessel on the boat's start (either search direction starts at start or goal) would
+            # end every episode at its first step.
+            reach = v.radius + self.safety_radius
+            for label, pt in (("start", self.start), ("goal", self.goal)):
+                gap = math.dist(v.start, pt)
+                if gap <= reach:
+                    p.fail(f"{field}.start",
+                           f"{_fmt_pt(v.start)} puts the hull (radius {_fmt(v.radius)}"
+                           + (f" + safety_radius {_fmt(self.safety_radius)}" if self.safety_radius > 0 else "")
+                           + f") over the scenario's {label} {_fmt_pt(pt)} (distance {gap:.3g})")
+
+    def _validate_current(self, p: _Parser) -> None:
+        c = self.current
+        if c is None:
+            return
+        for axis in (0, 1):
+            if not math.isfinite(c.uniform[axis]):
+                p.fail(f"current.uniform[{axis}]", f"must be finite, got {c.uniform[axis]!r}")
+        for i, v in enumerate(c.vortices):
+            field = f"current.vortices[{i}]"
+            if not isinstance(v, Vortex):
+                p.fail(field, f"must be a Vortex, got {v!r}")
+            for axis, name in ((0, "x"), (1, "y")):
+                if not abs(v.center[axis]) <= MAX_COORDINATE:
+                    p.fail(f"{field}.center", _precision_problem(v.center[axis], name))
+            if not math.isfinite(v.strength):
+                p.fail(f"{field}.strength", f"must be finite, got {v.strength!r}")
+            if not (math.isfinite(v.radius) and v.radius > 0):
+                p.fail(f"{field}.radius", f"must be a finite number > 0, got {_fmt(v.radius)}")
