@@ -23,6 +23,11 @@ angular velocity and heading change bound the turn per step, and the steerage fa
 ``min(1, v' / steerage_speed)`` keeps the boat from turning on the spot: like a real hull, it
 needs way on (water flowing past the rudder) to turn. Above ``steerage_speed`` (0.1 m/s by
 default) the paper's limits apply unchanged; set it to 0 for the bare Eq. 3.
+
+A current (``usv_torchrl.envs.currents``) carries the boat: its velocity ``c`` at the boat's
+position at the start of the step is added to the displacement through the water,
+``(x, y)' += c dt`` (explicit Euler in the field). Speed, heading and turn stay those through
+the water (the rudder and the engine work against the water, not the ground).
 """
 
 from __future__ import annotations
@@ -92,10 +97,14 @@ def integrate(
     heading: torch.Tensor,
     speed: torch.Tensor,
     angular_velocity: torch.Tensor,
+    current: torch.Tensor | None = None,
 ):
-    """One step for every boat. Shapes: action [N, 2], position [N, 2], the rest [N].
+    """One step for every boat. Shapes: action [N, 2], position [N, 2], current [N, 2] (m/s, or
+    None for still water), the rest [N].
 
-    Returns ``(position, heading, speed, angular_velocity, heading_change, forward_distance)``.
+    Returns ``(position, heading, speed, angular_velocity, heading_change, forward_distance)``;
+    ``forward_distance`` is the distance through the water (with a current, the distance over
+    ground is ``|position' - position|``).
     """
     action = action.clamp(-1.0, 1.0)
     dt = limits.dt
@@ -109,5 +118,7 @@ def integrate(
     forward_distance = speed * dt * torch.sinc(half / math.pi)  # torch.sinc(x) = sin(pi x) / (pi x)
     mid = heading + half
     position = position + forward_distance.unsqueeze(-1) * torch.stack((mid.cos(), mid.sin()), dim=-1)
+    if current is not None:
+        position = position + current * dt
     heading = wrap_angle(heading + heading_change)
     return position, heading, speed, angular_velocity, heading_change, forward_distance

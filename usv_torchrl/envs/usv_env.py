@@ -16,9 +16,11 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from usv_torchrl.envs.currents import CurrentTensors
 from usv_torchrl.envs.geometry import ObstacleTensors
 from usv_torchrl.envs.kinematics import KinematicLimits, integrate, wrap_angle
 from usv_torchrl.envs.rewards import REWARD_TERMS, RewardConfig, reward_terms
+from usv_torchrl.envs.vessels import VesselTensors, advance, closest_approach, swept_vessel_hits
 from usv_torchrl.errors import ConfigError
 from usv_torchrl.planning.route import Routes
 from usv_torchrl.scenario import Scenario
@@ -46,6 +48,18 @@ OBSERVATION_FIELDS = (
     "top_edge_offset_body_y / obs_scale",
 )
 OBSTACLE_FIELDS = ("offset_body_x / obs_scale", "offset_body_y / obs_scale", "clearance / obs_scale", "valid")
+#: After the obstacle block, ``k_vessels`` vessel slots (nearest hull first), each of these 7 features.
+VESSEL_FIELDS = (
+    "offset_body_x / obs_scale",
+    "offset_body_y / obs_scale",
+    "relative_velocity_body_x / max_speed",
+    "relative_velocity_body_y / max_speed",
+    "cpa_clearance / obs_scale",
+    "tcpa * max_speed / obs_scale",
+    "valid",
+)
+#: Last, with ``observe_current``: the flow sensor, the current at the boat in its frame.
+CURRENT_FIELDS = ("current_body_x / max_speed", "current_body_y / max_speed")
 
 
 @dataclass
@@ -105,6 +119,10 @@ class USVEnvConfig:
     guidance: str = "none"
     guidance_lookahead: float = 1.5
     guidance_margin: float = 0.4
+    # traffic and currents (beyond the paper; the defaults keep the observation as above). The
+    # vessels and the current come from the scenario; these only choose what the boat observes.
+    k_vessels: int = 0  # vessel slots in the observation (VESSEL_FIELDS each), nearest hull first
+    observe_current: bool = False  # append the flow sensor (CURRENT_FIELDS)
 
     def __post_init__(self) -> None:
         if self.k_nearest == "all":
@@ -112,6 +130,11 @@ class USVEnvConfig:
         k = self.k_nearest
         if k is not None and (not isinstance(k, int) or isinstance(k, bool) or k < 0):
             raise ConfigError(f"k_nearest must be a non-negative int or None/'all', got {self.k_nearest!r}")
+        kv = self.k_vessels
+        if not isinstance(kv, int) or isinstance(kv, bool) or kv < 0:
+            raise ConfigError(f"k_vessels must be a non-negative int, got {kv!r}")
+        if not isinstance(self.observe_current, bool):
+            raise ConfigError(f"observe_current must be true or false, got {self.observe_current!r}")
         if self.map_sampling not in MAP_SAMPLING:
             raise ConfigError(f"map_sampling must be one of {MAP_SAMPLING}, got {self.map_sampling!r}")
         if self.guidance not in GUIDANCE:
@@ -185,6 +208,19 @@ class USVEnv(EnvBase):
     and the reward's distance and heading terms follow them: the boat is guided along a global
     plan and the policy does the local control. The layout is unchanged.
 
+    Vessels and currents come from the scenarios (``vessels:``, ``current:``). Every boat has its
+    own copy of its map's vessels, which start over when its episode does; they move every step
+    (``usv_torchrl.envs.vessels``), and a boat that comes within a vessel's radius (plus
+    ``safety_radius``) at any time of the step (swept in the relative frame) collides. A current
+    carries the boat (``usv_torchrl.envs.kinematics``, ``usv_torchrl.envs.currents``).
+    ``k_vessels > 0`` appends that many vessel slots to the observation (``VESSEL_FIELDS``: offset
+    to the vessel's centre, relative velocity over ground, clearance at the closest point of
+    approach and the time to it; nearest hull first, absent slots
+    ``(0, 0, 0, 0, padding_clearance / obs_scale, 0, 0)``), and ``observe_current`` the current
+    at the boat (``CURRENT_FIELDS``). With maps that have vessels the output also holds
+    ``vessel_position [N, V, 2]``, ``vessel_clearance`` and ``vessel_collision``. Maps without
+    vessels or a current and the default options step bit for bit as before they existed.
+
     Episodes end when the step's segment enters the goal disk (``goal_radius``; terminated,
     ``success``; the step is cut at the entry point, where the boat stops), when the segment
     touches an obstacle or its end point leaves the water (terminated, ``collision``; checked on
@@ -234,6 +270,12 @@ class USVEnv(EnvBase):
         self._pool_start = torch.tensor([list(map(float, s.start)) for s in scenarios], device=dev)
         self._pool_goal = torch.tensor([list(map(float, s.goal)) for s in scenarios], device=dev)
         self._pool_goal_radius = torch.tensor([float(s.goal_radius) for s in scenarios], device=dev)
+        self._pool_safety = torch.tensor([float(s.safety_radius) for s in scenarios], device=dev)
+        # None when no map has any: the step then runs exactly the code of a map without them.
+        self._vessels = VesselTensors.from_scenarios(scenarios, device=dev)
+        if self._vessels.n_vessels == 0:
+            self._vessels = None
+        self._currents = CurrentTensors.from_scenarios(scenarios, device=dev)
         if cfg.map_sampling == "per_reset" or len(scenarios) == n and n > 1:
             self._map_index = torch.arange(n, device=dev) % len(scenarios)
             self._obstacles = pool.index_maps(self._map_index)
@@ -255,7 +297,11 @@ class USVEnv(EnvBase):
 
         m = pool.n_obstacles
         self.k = m if cfg.k_nearest is None else int(cfg.k_nearest)
-        self.observation_dim = len(OBSERVATION_FIELDS) + len(OBSTACLE_FIELDS) * self.k
+        self.k_vessels = int(cfg.k_vessels)
+        self.observation_dim = (
+            len(OBSERVATION_FIELDS) + len(OBSTACLE_FIELDS) * self.k + len(VESSEL_FIELDS) * self.k_vessels
+            + len(CURRENT_FIELDS) * cfg.observe_current
+        )
 
         # Boat state.
         self._position = torch.zeros(n, 2, device=dev)
@@ -267,6 +313,10 @@ class USVEnv(EnvBase):
         self._goal_distance = torch.zeros(n, device=dev)
         self._start = torch.zeros(n, 2, device=dev)
         self._goal = torch.zeros(n, 2, device=dev)
+        v = self.n_vessels
+        self._vessel_position = torch.zeros(n, v, 2, device=dev)
+        self._vessel_heading = torch.zeros(n, v, device=dev)
+        self._vessel_waypoint = torch.zeros(n, v, dtype=torch.long, device=dev)
         self._refresh_endpoints(torch.ones(n, dtype=torch.bool, device=dev))
         self._make_specs()
 
@@ -292,6 +342,10 @@ class USVEnv(EnvBase):
             reward_terms=Composite({k: f() for k in REWARD_TERMS}, shape=(n,), device=self.device),
             shape=(n,), device=self.device,
         )
+        if self._vessels is not None:
+            self.observation_spec["vessel_position"] = Unbounded(shape=(n, self.n_vessels, 2), device=self.device)
+            self.observation_spec["vessel_clearance"] = f()
+            self.observation_spec["vessel_collision"] = flag()
         self.action_spec = Bounded(low=-1.0, high=1.0, shape=(n, 2), device=self.device)
         self.reward_spec = Unbounded(shape=scalar, device=self.device)
         self.done_spec = Composite(
@@ -306,6 +360,25 @@ class USVEnv(EnvBase):
     @property
     def direction(self) -> torch.Tensor:
         return self._direction
+
+    @property
+    def n_vessels(self) -> int:
+        """``V``: vessel slots per boat (the most vessels of one map; 0 without any)."""
+        return 0 if self._vessels is None else self._vessels.n_vessels
+
+    def _current_at(self, p: torch.Tensor, map_index: torch.Tensor) -> torch.Tensor:
+        """The current ``[n, 2]`` at ``p`` (zeros in still water)."""
+        if self._currents is None:
+            return torch.zeros_like(p)
+        return self._currents.velocity(p, map_index)
+
+    def _vessel_clearance(self, p, vessel_position, map_index):
+        """The vessel tables of ``map_index`` and the clearance ``[n, V]`` of ``p`` to each hull
+        (grown by the safety radius; padding: inf)."""
+        tables = self._vessels.rows(map_index)
+        reach = tables.radius + self._pool_safety[map_index].unsqueeze(-1)
+        clearance = (vessel_position - p.unsqueeze(-2)).norm(dim=-1) - reach
+        return tables, torch.where(tables.valid, clearance, math.inf)
 
     @property
     def map_index(self) -> torch.Tensor:
@@ -405,9 +478,68 @@ class USVEnv(EnvBase):
         if self.k > k_eff:
             pad = torch.tensor([0.0, 0.0, cfg.padding_clearance * scale, 0.0], device=self.device)
             parts.append(pad.repeat(n, self.k - k_eff))
+        if self.k_vessels or cfg.observe_current:
+            current = self._current_at(p, map_index)
+            if self.k_vessels:
+                parts.append(self._vessel_block(p, heading, speed, current, map_index, rows))
+            if cfg.observe_current:
+                parts.append(_body_frame(current, cos, sin) / self.limits.max_speed)
         if min_clearance is None:
             min_clearance = sd.amin(-1) if m else torch.full((n,), math.inf, device=self.device)
         return torch.cat(parts, dim=-1), min_clearance
+
+    def _vessel_block(self, p, heading, speed, current, map_index, rows) -> torch.Tensor:
+        """The ``k_vessels`` vessel slots ``[n, 7 k_vessels]`` (see ``VESSEL_FIELDS``)."""
+        cfg, kv, n = self.config, self.k_vessels, p.shape[0]
+        pad = torch.tensor([0.0, 0.0, 0.0, 0.0, cfg.padding_clearance / cfg.obs_scale, 0.0, 0.0], device=self.device)
+        k_eff = min(kv, self.n_vessels)
+        if k_eff == 0:
+            return pad.repeat(n, kv)
+        q = self._vessel_position if rows is None else self._vessel_position[rows]
+        course = self._vessel_heading if rows is None else self._vessel_heading[rows]
+        tables, clearance = self._vessel_clearance(p, q, map_index)
+        sensed = clearance if math.isinf(cfg.sensor_range) else torch.where(
+            clearance <= cfg.sensor_range, clearance, math.inf)
+        clear, idx = torch.topk(sensed, k_eff, dim=-1, largest=False, sorted=True)
+        valid = torch.isfinite(clear)
+        pick = lambda x: x.gather(1, idx.unsqueeze(-1).expand(-1, -1, 2))  # noqa: E731
+        own_velocity = speed.unsqueeze(-1) * torch.stack((heading.cos(), heading.sin()), -1) + current
+        offset = pick(q) - p.unsqueeze(1)
+        relative_velocity = pick(tables.velocity(course)) - own_velocity.unsqueeze(1)
+        dcpa, tcpa = closest_approach(offset, relative_velocity)
+        reach = tables.radius.gather(1, idx) + self._pool_safety[map_index].unsqueeze(-1)
+        cos, sin = heading.cos(), heading.sin()
+        block = torch.cat((
+            _body_frame(offset, cos, sin) / cfg.obs_scale,
+            _body_frame(relative_velocity, cos, sin) / self.limits.max_speed,
+            ((dcpa - reach) / cfg.obs_scale).unsqueeze(-1),
+            (tcpa * self.limits.max_speed / cfg.obs_scale).unsqueeze(-1),
+            valid.unsqueeze(-1).to(p.dtype),
+        ), dim=-1)
+        block = torch.where(valid.unsqueeze(-1), block, pad.view(7))
+        block = block.flatten(1)
+        if kv > k_eff:
+            block = torch.cat((block, pad.repeat(n, kv - k_eff)), -1)
+        return block
+
+    def _traffic_output(self, vessel_collision: torch.Tensor) -> dict[str, torch.Tensor]:
+        """The vessel keys of the output (none without vessels)."""
+        if self._vessels is None:
+            return {}
+        _, clearance = self._vessel_clearance(self._position, self._vessel_position, self._map_index)
+        return {
+            "vessel_position": self._vessel_position.clone(),
+            "vessel_clearance": clearance.amin(-1).unsqueeze(-1),
+            "vessel_collision": vessel_collision.unsqueeze(-1),
+        }
+
+    def _reset_vessels(self, rows: torch.Tensor) -> None:
+        """Vessels of boats ``rows`` (bool mask) back to their map's starts."""
+        position, heading, waypoint = self._vessels.rows(self._map_index).initial_state()
+        r = rows.unsqueeze(-1)
+        self._vessel_position = torch.where(r.unsqueeze(-1), position, self._vessel_position)
+        self._vessel_heading = torch.where(r, heading, self._vessel_heading)
+        self._vessel_waypoint = torch.where(r, waypoint, self._vessel_waypoint)
 
     def _output(self, obs, min_clearance, success, collision, heading_change, forward_distance, terms=None):
         n = self.batch_size[0]
@@ -447,6 +579,8 @@ class USVEnv(EnvBase):
         self._speed = torch.where(rows, 0.0, self._speed)
         self._angular_velocity = torch.where(rows, 0.0, self._angular_velocity)
         self._steps = torch.where(rows, 0, self._steps)
+        if self._vessels is not None:
+            self._reset_vessels(rows)
         if self._routes is None:
             self._goal_distance = (self._goal - self._position).norm(dim=-1)
         if partial and self._obstacles.n_maps == 1 and n > 1:
@@ -467,6 +601,7 @@ class USVEnv(EnvBase):
         false = torch.zeros(n, dtype=torch.bool, device=self.device)
         zero = torch.zeros(n, device=self.device)
         out = self._output(obs, min_clearance, false, false, zero, zero)
+        out.update(self._traffic_output(false))
         out["done"] = false.unsqueeze(-1).clone()
         out["terminated"] = false.unsqueeze(-1).clone()
         out["truncated"] = false.unsqueeze(-1).clone()
@@ -496,9 +631,12 @@ class USVEnv(EnvBase):
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         p0 = self._position
         goal = self._goal
+        current = None if self._currents is None else self._currents.velocity(p0, self._map_index)
         (p1, heading, speed, omega, dpsi, forward) = integrate(
-            self.limits, tensordict.get("action"), p0, self._heading, self._speed, self._angular_velocity
+            self.limits, tensordict.get("action"), p0, self._heading, self._speed, self._angular_velocity, current
         )
+        if current is not None:  # the distance over ground (the swept obstacle test bounds with it)
+            forward = (p1 - p0).norm(dim=-1)
         # The episode ends the moment the boat enters the goal disk: cut the step there, so that
         # a boat arriving at a goal on the edge of the water (the paper's corner start, for the
         # backward search) is not counted as leaving the water after it arrived.
@@ -506,10 +644,21 @@ class USVEnv(EnvBase):
         forward = torch.where(reached, (p1 - p0).norm(dim=-1), forward)
         sd1 = self._obstacles.signed_distance(p1)
         self._position, self._heading, self._speed, self._angular_velocity = p1, heading, speed, omega
+        vessel_hit = None
+        if self._vessels is not None:
+            q0 = self._vessel_position
+            tables = self._vessels.rows(self._map_index)
+            self._vessel_position, self._vessel_heading, self._vessel_waypoint = advance(
+                tables, q0, self._vessel_heading, self._vessel_waypoint, self.limits.dt
+            )
+            reach = tables.radius + self._pool_safety[self._map_index].unsqueeze(-1)
+            vessel_hit = (swept_vessel_hits(p0, p1, q0, self._vessel_position, reach) & tables.valid).any(-1)
         obs, min_clearance = self._observe(sd1)
         size = self._pool_size[self._map_index] if self._per_boat_maps else self._pool_size[:1]
         outside = ((p1 < 0) | (p1 > size)).any(-1)
         hit = self._obstacles.swept_hits(p0, p1, self._clearance, sd1, forward, end_hit=min_clearance <= 0) | outside
+        if vessel_hit is not None:
+            hit = hit | vessel_hit
         reached = reached & ~hit
         self._clearance = sd1
         self._steps = self._steps + 1
@@ -531,6 +680,8 @@ class USVEnv(EnvBase):
         self._goal_distance = goal_distance
         reward = sum(terms.values())
         out = self._output(obs, min_clearance, reached, hit, dpsi, forward, terms)
+        if vessel_hit is not None:
+            out.update(self._traffic_output(vessel_hit))
         out["reward"] = reward.unsqueeze(-1)
         out["terminated"] = terminated.unsqueeze(-1)
         out["truncated"] = truncated.unsqueeze(-1)
@@ -562,16 +713,22 @@ class USVEnv(EnvBase):
         "_goal_distance", "_start", "_goal", "_map_index", "_direction",
     )
 
+    _VESSEL_STATE = ("_vessel_position", "_vessel_heading", "_vessel_waypoint")
+
+    @property
+    def _state_keys(self) -> tuple[str, ...]:
+        return self._SIM_STATE + (self._VESSEL_STATE if self._vessels is not None else ())
+
     def get_sim_state(self) -> dict[str, torch.Tensor]:
-        """Every tensor of the simulation state (boats, maps, RNG), for checkpoints."""
-        state = {k: getattr(self, k).clone() for k in self._SIM_STATE}
+        """Every tensor of the simulation state (boats, vessels, maps, RNG), for checkpoints."""
+        state = {k: getattr(self, k).clone() for k in self._state_keys}
         state["_rng"] = self._rng.get_state()
         state["_pool_limit"] = torch.tensor(self.map_pool_limit)
         return state
 
     def set_sim_state(self, state: dict[str, torch.Tensor]) -> None:
         """Restore a state from ``get_sim_state`` (same batch size and maps)."""
-        for k in self._SIM_STATE:
+        for k in self._state_keys:
             setattr(self, k, state[k].to(self.device).clone())
         self._rng.set_state(state["_rng"])
         if "_pool_limit" in state:
