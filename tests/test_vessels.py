@@ -7,7 +7,12 @@ from __future__ import annotations
 import math
 
 import pytest
+import torch
+from tensordict import TensorDict
 
+from usv_torchrl.envs import VESSEL_FIELDS, USVEnv
+from usv_torchrl.envs.vessels import VesselTensors, advance, closest_approach, swept_vessel_hits
+from usv_torchrl.errors import ConfigError
 from usv_torchrl.scenario import Scenario, ScenarioError, Vessel
 
 SOURCE = "maps/traffic.yaml"
@@ -112,3 +117,180 @@ def test_validate_checks_constructed_vessels():
     with pytest.raises(TypeError, match=r"vessels\[0\] must be a Vessel"):
         Scenario(size=(5, 5), start=(0, 0), goal=(4, 4), vessels=({"start": [1, 1]},))
     assert math.isclose(Scenario(**{**base.__dict__, "vessels": (Vessel((5, 5), 0, 1, 1),)}).vessels[0].speed, 1)
+
+
+# --------------------------------------------------------------------------------------
+# motion, by hand
+# --------------------------------------------------------------------------------------
+
+def tables_of(*vessels: Vessel) -> VesselTensors:
+    s = Scenario(size=(50, 50), start=(49, 49), goal=(40, 49), vessels=vessels).validate()
+    return VesselTensors.from_scenarios([s])
+
+
+def run_vessels(tables: VesselTensors, steps: int, dt: float = 1.0):
+    q, h, w = tables.initial_state()
+    track = [q]
+    for _ in range(steps):
+        q, h, w = advance(tables, q, h, w, dt)
+        track.append(q)
+    return torch.stack(track), h, w
+
+
+def test_constant_vessel_keeps_course_and_speed():
+    tables = tables_of(Vessel((10, 18), -90, 0.5, 0.6), Vessel((1, 1), 30, 2.0, 0.6))
+    track, heading, _ = run_vessels(tables, 3, dt=0.5)
+    assert torch.allclose(track[:, 0, 0], torch.tensor([[10, 18], [10, 17.75], [10, 17.5], [10, 17.25]]))
+    c, s = math.cos(math.radians(30)), math.sin(math.radians(30))
+    assert torch.allclose(track[3, 0, 1], torch.tensor([1 + 3 * c, 1 + 3 * s]))
+    assert torch.allclose(heading[0], torch.tensor([-math.pi / 2, math.pi / 6]))
+
+
+def test_route_vessel_ends_a_step_on_each_waypoint_then_keeps_its_last_course():
+    tables = tables_of(Vessel((0, 0), None, 1.0, 0.5, "route", ((2.5, 0), (2.5, 1))))
+    track, heading, waypoint = run_vessels(tables, 6)
+    want = [[0, 0], [1, 0], [2, 0], [2.5, 0], [2.5, 1], [2.5, 2], [2.5, 3]]
+    assert torch.allclose(track[:, 0, 0], torch.tensor(want, dtype=torch.float32), atol=1e-6)
+    assert waypoint.tolist() == [[2]] and math.isclose(heading.item(), math.pi / 2, abs_tol=1e-6)
+    # its course before the first step points at the first waypoint
+    _, h0, _ = tables.initial_state()
+    assert h0.item() == 0.0
+
+
+def test_route_vessel_steers_at_a_diagonal_waypoint():
+    tables = tables_of(Vessel((0, 0), None, 1.0, 0.5, "route", ((3, 4), (3, 0))))
+    track, _, _ = run_vessels(tables, 6)
+    want = [[0, 0], [0.6, 0.8], [1.2, 1.6], [1.8, 2.4], [2.4, 3.2], [3, 4], [3, 3]]
+    assert torch.allclose(track[:, 0, 0], torch.tensor(want), atol=1e-5)
+
+
+# --------------------------------------------------------------------------------------
+# swept relative-frame collision and CPA / TCPA
+# --------------------------------------------------------------------------------------
+
+def test_swept_collision_catches_a_head_on_pass_between_two_steps():
+    p0, p1 = torch.tensor([[0.0, 0.0]]), torch.tensor([[1.0, 0.0]])
+    q0, q1 = torch.tensor([[[1.5, 0.0]]]), torch.tensor([[[0.5, 0.0]]])
+    reach = torch.tensor([[0.2]])
+    assert (p0 - q0[:, 0]).norm() > 0.2 and (p1 - q1[:, 0]).norm() > 0.2  # neither end point touches
+    assert swept_vessel_hits(p0, p1, q0, q1, reach).item()
+    # the same pass 0.3 m abeam misses a 0.2 m reach and hits a 0.35 m one
+    q0, q1 = q0 + torch.tensor([0.0, 0.3]), q1 + torch.tensor([0.0, 0.3])
+    assert not swept_vessel_hits(p0, p1, q0, q1, reach).item()
+    assert swept_vessel_hits(p0, p1, q0, q1, torch.tensor([[0.35]])).item()
+    # a crossing: boat east, vessel north, meeting at (0.5, 0) half way through the step
+    hit = swept_vessel_hits(p0, p1, torch.tensor([[[0.5, -0.5]]]), torch.tensor([[[0.5, 0.5]]]), reach)
+    assert hit.item()
+
+
+def test_cpa_and_tcpa_against_the_closed_form():
+    r = torch.tensor([[10.0, 2.0], [3.0, 4.0], [-3.0, 0.0], [4.0, 3.0]])
+    w = torch.tensor([[-1.0, 0.0], [0.0, 0.0], [-1.0, 0.0], [-2.0, -1.0]])
+    dcpa, tcpa = closest_approach(r, w)
+    # closed form for a closing pair: TCPA = -r.w / |w|^2, CPA = |r x w| / |w|
+    t4 = 11 / 5
+    d4 = abs(4 * -1 - 3 * -2) / math.sqrt(5)
+    assert torch.allclose(tcpa, torch.tensor([10.0, 0.0, 0.0, t4]))
+    assert torch.allclose(dcpa, torch.tensor([2.0, 5.0, 3.0, d4]))
+
+
+# --------------------------------------------------------------------------------------
+# the env
+# --------------------------------------------------------------------------------------
+
+def lane(*vessels, **over) -> Scenario:
+    """A 20 x 20 map, start (0, 10), goal (19, 10), no obstacles."""
+    return Scenario(size=(20, 20), start=(0, 10), goal=(19, 10), vessels=vessels, **over).validate()
+
+
+def full_ahead(n: int) -> torch.Tensor:
+    return torch.tensor([[0.0, 1.0]]).repeat(n, 1)
+
+
+def test_env_ends_the_episode_on_a_head_on_pass_between_steps():
+    env = USVEnv(lane(Vessel((4.3, 10), 180, 1.0, 0.3)), batch_size=[1])
+    td = env.reset()
+    gaps = []
+    for step in range(1, 4):
+        td = env.step(td.set("action", full_ahead(1)))["next"]
+        gaps.append((td["position"] - td["vessel_position"][:, 0]).norm().item())
+        if td["done"].item():
+            break
+    # boat 0.8, 1.8, 2.8; vessel 3.3, 2.3, 1.3: they cross in step 3, where neither end touches
+    assert step == 3 and min(gaps) > 0.3, gaps
+    assert td["collision"].item() and td["vessel_collision"].item() and td["terminated"].item()
+    assert td["reward_terms", "collision"].item() == env.reward_cfg.collision_penalty
+
+
+def test_env_moves_each_boats_vessels_and_resets_them_with_its_episode():
+    s = lane(Vessel((10, 18), -90, 0.5, 0.6), Vessel((18, 2), None, 1.0, 0.6, "route", ((18, 4), (12, 4))))
+    env = USVEnv(s, batch_size=[2], min_speed=0.0)
+    td = env.reset()
+    assert torch.allclose(td["vessel_position"][0], torch.tensor([[10, 18], [18, 2]], dtype=torch.float32))
+    for _ in range(3):
+        td = env.step(td.set("action", torch.zeros(2, 2)))["next"]
+    want = torch.tensor([[10, 16.5], [17, 4]])
+    assert torch.allclose(td["vessel_position"], want.expand(2, 2, 2), atol=1e-6)
+    td = env.reset(partial_reset([True, False]))
+    assert torch.allclose(td["vessel_position"][0], torch.tensor([[10, 18], [18, 2]], dtype=torch.float32))
+    assert torch.allclose(env.get_sim_state()["_vessel_position"][1], want, atol=1e-6)
+    # vessel_clearance: from the boat at (0, 10) to the nearer hull
+    assert math.isclose(td["vessel_clearance"][0].item(), math.hypot(10, 8) - 0.6, rel_tol=1e-6)
+
+
+def partial_reset(rows: list[bool]) -> TensorDict:
+    return TensorDict({"_reset": torch.tensor(rows).unsqueeze(-1)}, batch_size=[len(rows)])
+
+
+def test_sim_state_round_trip_holds_the_vessels():
+    s = lane(Vessel((10, 18), -90, 0.5, 0.6), Vessel((18, 2), None, 1.0, 0.6, "route", ((18, 4), (12, 4))))
+    env = USVEnv(s, batch_size=[2], min_speed=0.0)
+    td = env.reset()
+    td = env.step(td.set("action", torch.zeros(2, 2)))["next"]
+    state = env.get_sim_state()
+    a = env.step(td.clone().set("action", torch.zeros(2, 2)))["next"]
+    env.set_sim_state(state)
+    b = env.step(td.clone().set("action", torch.zeros(2, 2)))["next"]
+    assert torch.equal(a["vessel_position"], b["vessel_position"]) and torch.equal(a["observation"], b["observation"])
+
+
+def test_vessel_observation_in_the_boat_frame():
+    # boat at (0, 10) facing +y (initial_heading 90), stopped; vessel at (5, 12) going west at 1 m/s
+    s = lane(Vessel((5, 12), 180, 1.0, 0.5), Vessel((15, 18), 0, 0.5, 0.5))
+    plain = USVEnv(s, batch_size=[1], initial_heading=90.0)
+    env = USVEnv(s, batch_size=[1], initial_heading=90.0, k_vessels=3)
+    assert env.observation_dim == plain.observation_dim + 3 * len(VESSEL_FIELDS)
+    obs = env.reset()["observation"][0]
+    assert torch.equal(obs[: plain.observation_dim], plain.reset()["observation"][0])  # layout kept in front
+    slots = obs[plain.observation_dim:].view(3, 7)
+    # world offset (5, 2) -> body (forward +y: x_b = 2, to port (-x): y_b = -5); velocity (-1, 0) -> body (0, 1)
+    # relative motion (-1, 0) from (5, 2): CPA 2 m between centres (1.5 m past the hull) at t = 5 s
+    scale = env.config.obs_scale
+    want = torch.tensor([2 / scale, -5 / scale, 0.0, 1.0, (2 - 0.5) / scale, 5 * 1.0 / scale, 1.0])
+    assert torch.allclose(slots[0], want, atol=1e-6), slots[0]
+    # the second (farther) vessel: (15, 8) away going east: moving away, TCPA 0, CPA its distance
+    d = math.hypot(15, 8)
+    assert torch.allclose(slots[1, [4, 5, 6]], torch.tensor([(d - 0.5) / scale, 0.0, 1.0]), atol=1e-6)
+    # the third slot is absent
+    pad = torch.tensor([0, 0, 0, 0, env.config.padding_clearance / scale, 0, 0], dtype=torch.float32)
+    assert torch.equal(slots[2], pad)
+
+
+def test_vessels_beyond_sensor_range_are_absent_and_maps_without_vessels_pad():
+    s = lane(Vessel((5, 12), 180, 1.0, 0.5), Vessel((15, 18), 0, 0.5, 0.5))
+    env = USVEnv(s, batch_size=[1], k_vessels=2, sensor_range=10.0)
+    slots = env.reset()["observation"][0, -14:].view(2, 7)
+    assert slots[:, 6].tolist() == [1.0, 0.0]
+    empty = USVEnv(lane(), batch_size=[1], k_vessels=2)
+    td = empty.reset()
+    assert "vessel_position" not in td.keys()
+    assert td["observation"][0, -14:].view(2, 7)[:, 4].tolist() == [empty.config.padding_clearance / 10] * 2
+    for _ in range(3):
+        td = empty.step(td.set("action", full_ahead(1)))["next"]
+    assert not td["collision"].item()
+
+
+def test_k_vessels_option_is_validated():
+    for bad in (-1, 1.5, True, "2"):
+        with pytest.raises(ConfigError, match="k_vessels"):
+            USVEnv(lane(), batch_size=[1], k_vessels=bad)
