@@ -86,5 +86,13 @@ def test_default_rollouts_are_bit_identical_to_the_recording():
         _assert_same(name, rollout(scenarios, options), want[name])
 
 
+def test_the_new_options_at_their_defaults_and_empty_traffic_keys_change_nothing():
+    want = torch.load(RECORDING)
+    maps = {name: Scenario.from_dict({**s.to_dict(), "vessels": [], "current": None}, source=name)
+            for name, s in _maps().items()}
+    for name, (scenarios, options) in _cases(maps).items():
+        _assert_same(name, rollout(scenarios, {**options, "k_vessels": 0, "observe_current": False}), want[name])
+
+
 if __name__ == "__main__" and "--record" in sys.argv:
     record()
