@@ -27,7 +27,7 @@ from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictPrioritizedReplayBuffer
 
 from usv_torchrl import __version__
-from usv_torchrl.envs.usv_env import OBSERVATION_FIELDS, OBSTACLE_FIELDS
+from usv_torchrl.envs.usv_env import CURRENT_FIELDS, OBSERVATION_FIELDS, OBSTACLE_FIELDS, VESSEL_FIELDS
 from usv_torchrl.errors import CheckpointError, CheckpointNotFoundError
 from usv_torchrl.training.checkpoint import (
     ACTOR_FORMAT,
@@ -310,6 +310,36 @@ def test_expect_names_the_family_or_layout_asked_for(tmp_path):
         with pytest.raises(CheckpointError) as info:
             read_header(path, expect=expect)
         assert str(info.value) == f"{path}: {what} in the checkpoint, {want!r} was asked for"
+
+
+def _traffic_state(k_vessels: int, observe_current: bool) -> dict:
+    state = _training_state()
+    state["env_options"].update(k_vessels=k_vessels, observe_current=observe_current)
+    state["observation_dim"] += 7 * k_vessels + 2 * observe_current
+    return state
+
+
+def test_vessel_slots_and_the_flow_sensor_are_in_the_header(tmp_path):
+    # at their defaults (also written out) the header is as before
+    default = save_checkpoint(tmp_path / "default.pt", _traffic_state(0, False))
+    assert read_header(default)["observation"] == _layout(35, 5, "none")
+    path = save_checkpoint(tmp_path / "traffic.pt", _traffic_state(3, True))
+    layout = read_header(path)["observation"]
+    assert layout == {**_layout(35 + 21 + 2, 5, "none"), "k_vessels": 3, "observe_current": True,
+                      "vessel_fields": list(VESSEL_FIELDS), "current_fields": list(CURRENT_FIELDS)}
+    assert load_checkpoint(path)["observation_dim"] == 58
+    for edit, message in (
+        (lambda raw: _set_dim(raw, 56),
+         "observation_dim 56 does not fit k_nearest=5 (15 + 4 x 5 + 7 x 3 (k_vessels) + 2 (observe_current) = 58)"),
+        (lambda raw: raw["env_options"].update(k_vessels=2),
+         "the header says k_vessels=3, the file's env_options say k_vessels=2"),
+        (lambda raw: raw["header"]["observation"]["vessel_fields"].pop(),
+         "the file has 6 vessel features, this version 7"),
+    ):
+        path = _rewrite(save_checkpoint(tmp_path / "traffic.pt", _traffic_state(3, True)), edit)
+        with pytest.raises(CheckpointError) as info:
+            load_checkpoint(path)
+        assert str(info.value).endswith(message), str(info.value)
 
 
 # ------------------------------------------------------------------ files of the first release

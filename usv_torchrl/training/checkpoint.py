@@ -9,7 +9,8 @@
   :func:`trusting_checkpoints` (the entry points' ``trust_checkpoint=true`` / ``--trust-checkpoint``).
 * **A header.** Every file carries ``state["header"]``: the checkpoint format version, its kind
   (``checkpoint`` or ``actor``), the usv_torchrl version that wrote it, the algorithm family and
-  the observation layout (size, ``k_nearest``, ``guidance``, the feature names). Loading checks it
+  the observation layout (size, ``k_nearest``, ``guidance``, the feature names; with vessel slots or
+  the flow sensor also ``k_vessels``, ``observe_current`` and their feature names). Loading checks it
   against this version and against the file's own config; an error names what differs.
   Files without a header are format 1 (the first release); their header is derived from their
   contents.
@@ -34,7 +35,7 @@ from tensordict import TensorDict  # also registers TensorDict's rebuild as safe
 
 from usv_torchrl import __version__
 from usv_torchrl.algorithms import FAMILIES
-from usv_torchrl.envs.usv_env import OBSERVATION_FIELDS, OBSTACLE_FIELDS
+from usv_torchrl.envs.usv_env import CURRENT_FIELDS, OBSERVATION_FIELDS, OBSTACLE_FIELDS, VESSEL_FIELDS
 from usv_torchrl.errors import CheckpointError, CheckpointNotFoundError
 from usv_torchrl.resources import resolve_model
 
@@ -97,12 +98,24 @@ def _k_nearest(env_options: dict[str, Any]) -> int | None:
     return None if k in (None, "all") else int(k)
 
 
+def _traffic_options(env_options: dict[str, Any]) -> tuple[int, bool]:
+    return int(env_options.get("k_vessels", 0)), bool(env_options.get("observe_current", False))
+
+
 def observation_layout(observation_dim: int, env_options: dict[str, Any]) -> dict[str, Any]:
     """What an actor's input means: its size, ``k_nearest`` (None: every obstacle), ``guidance``
-    and the names of the leading features and of each obstacle's features."""
-    return {"dim": int(observation_dim), "k_nearest": _k_nearest(env_options),
-            "guidance": env_options.get("guidance", "none"),
-            "fields": list(OBSERVATION_FIELDS), "obstacle_fields": list(OBSTACLE_FIELDS)}
+    and the names of the leading features and of each obstacle's features; with vessel slots or the
+    flow sensor (appended after the obstacles) also ``k_vessels``, ``observe_current`` and their
+    features' names (left out at their defaults, so that the layouts of files without them are as
+    before)."""
+    layout = {"dim": int(observation_dim), "k_nearest": _k_nearest(env_options),
+              "guidance": env_options.get("guidance", "none"),
+              "fields": list(OBSERVATION_FIELDS), "obstacle_fields": list(OBSTACLE_FIELDS)}
+    k_vessels, observe_current = _traffic_options(env_options)
+    if k_vessels or observe_current:
+        layout.update(k_vessels=k_vessels, observe_current=observe_current, vessel_fields=list(VESSEL_FIELDS),
+                      current_fields=list(CURRENT_FIELDS))
+    return layout
 
 
 def make_header(state: dict[str, Any], format_version: int = FORMAT_VERSION,
@@ -123,8 +136,14 @@ def make_header(state: dict[str, Any], format_version: int = FORMAT_VERSION,
 
 
 def _check_observation(obs: dict[str, Any], state: dict[str, Any], source: str, writer: str) -> None:
-    for what, have, ours in (("feature", obs.get("fields"), OBSERVATION_FIELDS),
-                             ("obstacle feature", obs.get("obstacle_fields"), OBSTACLE_FIELDS)):
+    k_vessels, observe_current = obs.get("k_vessels", 0), obs.get("observe_current", False)
+    compared = [("feature", obs.get("fields"), OBSERVATION_FIELDS),
+                ("obstacle feature", obs.get("obstacle_fields"), OBSTACLE_FIELDS)]
+    if k_vessels:
+        compared.append(("vessel feature", obs.get("vessel_fields"), VESSEL_FIELDS))
+    if observe_current:
+        compared.append(("current feature", obs.get("current_fields"), CURRENT_FIELDS))
+    for what, have, ours in compared:
         have, ours = list(have or []), list(ours)
         if have != ours:
             common = min(len(have), len(ours))
@@ -138,19 +157,29 @@ def _check_observation(obs: dict[str, Any], state: dict[str, Any], source: str, 
     if type(dim) is not int or not (k is None or type(k) is int):
         raise CheckpointError(f"{source}: the header's observation size {dim!r} or k_nearest {k!r} "
                               "is not an int")
-    if k is not None and dim != n_lead + n_obstacle * k:
+    if type(k_vessels) is not int or k_vessels < 0 or type(observe_current) is not bool:
+        raise CheckpointError(f"{source}: the header's k_vessels {k_vessels!r} or observe_current "
+                              f"{observe_current!r} is not a non-negative int and a bool")
+    # the vessel slots and the flow sensor follow the obstacle block
+    n_tail = len(VESSEL_FIELDS) * k_vessels + len(CURRENT_FIELDS) * observe_current
+    tail = (f" + {len(VESSEL_FIELDS)} x {k_vessels} (k_vessels) + {len(CURRENT_FIELDS) * observe_current} "
+            "(observe_current)") if n_tail else ""
+    if k is not None and dim != n_lead + n_obstacle * k + n_tail:
         raise CheckpointError(f"{source}: observation_dim {dim} does not fit k_nearest={k} "
-                              f"({n_lead} + {n_obstacle} x {k} = {n_lead + n_obstacle * k})")
-    if k is None and (dim < n_lead or (dim - n_lead) % n_obstacle):
-        raise CheckpointError(f"{source}: observation_dim {dim} is not {n_lead} + {n_obstacle} x (obstacles)")
+                              f"({n_lead} + {n_obstacle} x {k}{tail} = {n_lead + n_obstacle * k + n_tail})")
+    if k is None and (dim < n_lead + n_tail or (dim - n_lead - n_tail) % n_obstacle):
+        raise CheckpointError(f"{source}: observation_dim {dim} is not {n_lead} + {n_obstacle} x (obstacles){tail}")
     if "observation_dim" in state and int(state["observation_dim"]) != dim:
         raise CheckpointError(f"{source}: the header says observation_dim {dim}, the file's "
                               f"observation_dim is {int(state['observation_dim'])}")
     env = state.get("env_options")
     if isinstance(env, dict):
-        for key, have in (("k_nearest", _k_nearest(env)), ("guidance", env.get("guidance", "none"))):
-            if have != obs.get(key):
-                raise CheckpointError(f"{source}: the header says {key}={obs.get(key)!r}, the file's "
+        k_env, current_env = _traffic_options(env)
+        for key, have, said in (("k_nearest", _k_nearest(env), obs.get("k_nearest")),
+                                ("guidance", env.get("guidance", "none"), obs.get("guidance")),
+                                ("k_vessels", k_env, k_vessels), ("observe_current", current_env, observe_current)):
+            if have != said:
+                raise CheckpointError(f"{source}: the header says {key}={said!r}, the file's "
                                       f"env_options say {key}={have!r}")
 
 
