@@ -294,3 +294,30 @@ def test_k_vessels_option_is_validated():
     for bad in (-1, 1.5, True, "2"):
         with pytest.raises(ConfigError, match="k_vessels"):
             USVEnv(lane(), batch_size=[1], k_vessels=bad)
+
+
+def test_partial_reset_observes_the_reset_boats_vessels_from_their_starts():
+    s = lane(Vessel((5, 12), 180, 1.0, 0.5), Vessel((15, 18), 0, 0.5, 0.5))
+    env = USVEnv(s, batch_size=[2], k_vessels=2)
+    fresh = USVEnv(s, batch_size=[1], k_vessels=2).reset()["observation"][0]
+    td = env.reset()
+    for _ in range(3):
+        td = env.step(td.set("action", full_ahead(2)))["next"]
+    moved = td["observation"][1].clone()
+    out = env.reset(partial_reset([True, False]))
+    assert torch.equal(out["observation"][0], fresh)
+    assert not torch.equal(moved[-14:], fresh[-14:])  # the other boat's vessels have moved on
+
+
+def test_per_reset_maps_bring_their_own_vessels():
+    traffic = lane(Vessel((10, 18), -90, 0.5, 0.6), Vessel((18, 2), 90, 0.5, 0.6))
+    env = USVEnv([traffic, lane()], batch_size=[8], map_sampling="per_reset", k_vessels=1)
+    env.set_seed(1)
+    td = env.reset()
+    on_traffic = env.map_index == 0
+    assert 0 < on_traffic.sum() < 8
+    assert torch.isfinite(td["vessel_clearance"][on_traffic]).all()
+    assert torch.isinf(td["vessel_clearance"][~on_traffic]).all()
+    assert (td["observation"][~on_traffic, -1] == 0).all() and (td["observation"][on_traffic, -1] == 1).all()
+    td = env.step(td.set("action", full_ahead(8)))["next"]
+    assert torch.allclose(td["vessel_position"][on_traffic, 0], torch.tensor([10.0, 17.5]))

@@ -314,6 +314,8 @@ class USVEnv(EnvBase):
         self._start = torch.zeros(n, 2, device=dev)
         self._goal = torch.zeros(n, 2, device=dev)
         v = self.n_vessels
+        # each boat's row of the vessel tables, gathered when its map changes (reset, set_sim_state)
+        self._vessel_tables = None if self._vessels is None else self._vessels.select(self._map_index)
         self._vessel_position = torch.zeros(n, v, 2, device=dev)
         self._vessel_heading = torch.zeros(n, v, device=dev)
         self._vessel_waypoint = torch.zeros(n, v, dtype=torch.long, device=dev)
@@ -372,13 +374,14 @@ class USVEnv(EnvBase):
             return torch.zeros_like(p)
         return self._currents.velocity(p, map_index)
 
-    def _vessel_clearance(self, p, vessel_position, map_index):
-        """The vessel tables of ``map_index`` and the clearance ``[n, V]`` of ``p`` to each hull
-        (grown by the safety radius; padding: inf)."""
-        tables = self._vessels.rows(map_index)
-        reach = tables.radius + self._pool_safety[map_index].unsqueeze(-1)
-        clearance = (vessel_position - p.unsqueeze(-2)).norm(dim=-1) - reach
-        return tables, torch.where(tables.valid, clearance, math.inf)
+    def _vessel_reach(self, tables: VesselTensors, map_index: torch.Tensor) -> torch.Tensor:
+        """How close ``[n, V]`` a boat's centre may come to each vessel's: its radius + the safety radius."""
+        return tables.radius + self._pool_safety[map_index].unsqueeze(-1)
+
+    def _vessel_clearance(self, p, vessel_position, tables, map_index) -> torch.Tensor:
+        """The clearance ``[n, V]`` of ``p`` to each hull (grown by the safety radius; padding: inf)."""
+        clearance = (vessel_position - p.unsqueeze(-2)).norm(dim=-1) - self._vessel_reach(tables, map_index)
+        return torch.where(tables.valid, clearance, math.inf)
 
     @property
     def map_index(self) -> torch.Tensor:
@@ -497,7 +500,8 @@ class USVEnv(EnvBase):
             return pad.repeat(n, kv)
         q = self._vessel_position if rows is None else self._vessel_position[rows]
         course = self._vessel_heading if rows is None else self._vessel_heading[rows]
-        tables, clearance = self._vessel_clearance(p, q, map_index)
+        tables = self._vessel_tables if rows is None else self._vessel_tables.select(rows)
+        clearance = self._vessel_clearance(p, q, tables, map_index)
         sensed = clearance if math.isinf(cfg.sensor_range) else torch.where(
             clearance <= cfg.sensor_range, clearance, math.inf)
         clear, idx = torch.topk(sensed, k_eff, dim=-1, largest=False, sorted=True)
@@ -507,7 +511,7 @@ class USVEnv(EnvBase):
         offset = pick(q) - p.unsqueeze(1)
         relative_velocity = pick(tables.velocity(course)) - own_velocity.unsqueeze(1)
         dcpa, tcpa = closest_approach(offset, relative_velocity)
-        reach = tables.radius.gather(1, idx) + self._pool_safety[map_index].unsqueeze(-1)
+        reach = self._vessel_reach(tables, map_index).gather(1, idx)
         cos, sin = heading.cos(), heading.sin()
         block = torch.cat((
             _body_frame(offset, cos, sin) / cfg.obs_scale,
@@ -526,7 +530,7 @@ class USVEnv(EnvBase):
         """The vessel keys of the output (none without vessels)."""
         if self._vessels is None:
             return {}
-        _, clearance = self._vessel_clearance(self._position, self._vessel_position, self._map_index)
+        clearance = self._vessel_clearance(self._position, self._vessel_position, self._vessel_tables, self._map_index)
         return {
             "vessel_position": self._vessel_position.clone(),
             "vessel_clearance": clearance.amin(-1).unsqueeze(-1),
@@ -535,7 +539,8 @@ class USVEnv(EnvBase):
 
     def _reset_vessels(self, rows: torch.Tensor) -> None:
         """Vessels of boats ``rows`` (bool mask) back to their map's starts."""
-        position, heading, waypoint = self._vessels.rows(self._map_index).initial_state()
+        self._vessel_tables = self._vessels.select(self._map_index)  # maps may have been redrawn
+        position, heading, waypoint = self._vessel_tables.initial_state()
         r = rows.unsqueeze(-1)
         self._vessel_position = torch.where(r.unsqueeze(-1), position, self._vessel_position)
         self._vessel_heading = torch.where(r, heading, self._vessel_heading)
@@ -646,12 +651,11 @@ class USVEnv(EnvBase):
         self._position, self._heading, self._speed, self._angular_velocity = p1, heading, speed, omega
         vessel_hit = None
         if self._vessels is not None:
-            q0 = self._vessel_position
-            tables = self._vessels.rows(self._map_index)
+            q0, tables = self._vessel_position, self._vessel_tables
             self._vessel_position, self._vessel_heading, self._vessel_waypoint = advance(
                 tables, q0, self._vessel_heading, self._vessel_waypoint, self.limits.dt
             )
-            reach = tables.radius + self._pool_safety[self._map_index].unsqueeze(-1)
+            reach = self._vessel_reach(tables, self._map_index)
             vessel_hit = (swept_vessel_hits(p0, p1, q0, self._vessel_position, reach) & tables.valid).any(-1)
         obs, min_clearance = self._observe(sd1)
         size = self._pool_size[self._map_index] if self._per_boat_maps else self._pool_size[:1]
@@ -735,6 +739,8 @@ class USVEnv(EnvBase):
             self._pool_limit = int(state["_pool_limit"])
         if self._per_boat_maps:
             self._obstacles = self._pool.index_maps(self._map_index)
+        if self._vessels is not None:
+            self._vessel_tables = self._vessels.select(self._map_index)
 
     def options(self) -> dict[str, Any]:
         """The options this environment was built with, and its ``direction`` (round-trips through

@@ -65,9 +65,10 @@ class VesselTensors:
                 t.valid[i, j] = True
         return cls(**{k: getattr(t, k).to(device) for k in t.__dataclass_fields__})
 
-    def rows(self, map_index: torch.Tensor) -> VesselTensors:
-        """The tables of maps ``map_index [N]`` (one row per boat)."""
-        return VesselTensors(**{k: getattr(self, k)[map_index] for k in self.__dataclass_fields__})
+    def select(self, index: torch.Tensor) -> VesselTensors:
+        """Rows ``index`` of the leading dimension: ``pool.select(map_index)`` gives one row per boat,
+        and selecting from that, a subset of boats."""
+        return VesselTensors(**{k: getattr(self, k)[index] for k in self.__dataclass_fields__})
 
     def initial_state(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """``(position, heading, waypoint index)`` at the start of an episode."""
