@@ -191,3 +191,22 @@ def test_flow_sensor_reads_the_current_in_the_boat_frame():
 def test_observe_current_option_is_validated():
     with pytest.raises(ConfigError, match="observe_current"):
         USVEnv(drift_map(), batch_size=[1], observe_current="yes")
+
+
+def test_the_schemas_scalar_field_matches_the_batched_one():
+    current = Current((0.1, -0.05), (Vortex((4, 4), 3.0, 1.5), Vortex((12, 7), -2.0, 0.5)))
+    f = field(*current.vortices, uniform=current.uniform)
+    points = torch.rand(50, 2, generator=torch.Generator().manual_seed(0)) * 20
+    want = torch.tensor([current.velocity_at(p) for p in points.tolist()])
+    assert torch.allclose(f.velocity(points, torch.zeros(50, dtype=torch.long)), want, atol=1e-6)
+
+
+def test_render_draws_the_current(tmp_path):
+    from matplotlib.figure import Figure
+
+    from usv_torchrl.scenario.render import draw_scenario
+
+    ax = Figure().add_subplot()
+    draw_scenario(ax, drift_map(uniform=(0.3, 0.0)), show_reference=False)
+    (arrows,) = ax.collections
+    assert arrows.get_label() == "current (<= 0.3 m/s)" and len(arrows.get_offsets()) == 15 * 15

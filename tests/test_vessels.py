@@ -321,3 +321,31 @@ def test_per_reset_maps_bring_their_own_vessels():
     assert (td["observation"][~on_traffic, -1] == 0).all() and (td["observation"][on_traffic, -1] == 1).all()
     td = env.step(td.set("action", full_ahead(8)))["next"]
     assert torch.allclose(td["vessel_position"][on_traffic, 0], torch.tensor([10.0, 17.5]))
+
+
+def test_track_for_drawing_follows_the_path_the_simulator_steps():
+    route = Vessel((0, 0), None, 1.0, 0.5, "route", ((2.5, 0), (2.5, 1)))
+    assert route.track(0) == [(0, 0)]
+    assert route.track(2) == [(0, 0), (2, 0)]
+    assert route.track(2.5) == [(0, 0), (2.5, 0)]
+    assert route.track(3) == [(0, 0), (2.5, 0), (2.5, 0.5)]
+    assert route.track(6) == [(0, 0), (2.5, 0), (2.5, 1), (2.5, 3.5)]  # on along the last leg
+    (start, end) = Vessel((1, 1), 90, 0.5, 0.5).track(4)
+    assert start == (1, 1) and end == pytest.approx((1, 3))
+
+
+def test_render_draws_vessels_and_their_tracks(tmp_path):
+    from matplotlib.colors import to_rgb
+    from matplotlib.figure import Figure
+
+    from usv_torchrl.scenario.render import VESSEL_COLOR, draw_scenario, render_scenario
+
+    s = lane(Vessel((10, 18), -90, 0.5, 0.6), Vessel((18, 2), None, 1.0, 0.6, "route", ((18, 4), (12, 4))))
+    ax = Figure().add_subplot()
+    draw_scenario(ax, s, show_reference=False, vessel_seconds=4)
+    hulls = [p for p in ax.patches if p.get_facecolor()[:3] == pytest.approx(to_rgb(VESSEL_COLOR))]
+    assert [(h.center, h.radius) for h in hulls] == [((10, 18), 0.6), ((18, 2), 0.6)]
+    assert hulls[0].get_label() == "vessels, 4 s tracks"
+    tracks = [line.get_xydata().tolist() for line in ax.lines if line.get_linestyle() == "-."]
+    assert tracks == [[[10, 18], [10, 16]], [[18, 2], [18, 4], [16, 4]]]
+    assert render_scenario(s, tmp_path / "traffic.png").read_bytes()[:4] == b"\x89PNG"

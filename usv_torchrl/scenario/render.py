@@ -31,6 +31,10 @@ INFLATED_COLOR = "#c0392b"
 START_COLOR = "#1e8449"
 GOAL_COLOR = "#c0392b"
 REFERENCE_COLOR = "#222222"  # dark and dashed: distinct from the C0..C9 cycle of overlaid paths
+VESSEL_COLOR = "#d35400"
+CURRENT_COLOR = "#2e86c1"
+#: Vessel tracks are drawn for this long (s); at the paper's 1 m/s a boat crosses a 20 m map in about 30 s.
+TRACK_SECONDS = 30.0
 
 
 def _obstacle_patch(obstacle, **kw):
@@ -59,8 +63,37 @@ def _clearance_region(scenario: Scenario):
     return shapely.unary_union(shapes)
 
 
-def draw_scenario(ax, scenario: Scenario, show_reference: bool = True):
-    """Draw water, obstacles (and their safety outline), start, goal and the reference path.
+def _draw_current(ax, scenario: Scenario, water, grid: int = 15) -> None:
+    """Arrows of the current on a ``grid`` x ``grid`` lattice of the water (under everything else)."""
+    w, h = scenario.size
+    xs, ys = (np.arange(grid) + 0.5) * (w / grid), (np.arange(grid) + 0.5) * (h / grid)
+    points = [(x, y) for y in ys for x in xs]
+    uv = np.array([scenario.current.velocity_at(pt) for pt in points])
+    top = scenario.current.max_speed_bound
+    q = ax.quiver(*np.array(points).T, *uv.T, color=CURRENT_COLOR, alpha=0.55, zorder=1, angles="xy",
+                  scale_units="xy", scale=top / (0.9 * min(w, h) / grid) if top > 0 else None, width=0.003,
+                  label=f"current (<= {top:.2g} m/s)")
+    q.set_clip_path(water)
+
+
+def _draw_vessels(ax, scenario: Scenario, seconds: float) -> None:
+    """Each vessel's hull at its start and its track over the first ``seconds``."""
+    label = f"vessels, {seconds:g} s tracks"
+    for v in scenario.vessels:
+        ax.add_patch(mpatches.Circle(v.start, v.radius, facecolor=VESSEL_COLOR, edgecolor="#6e2c00", lw=0.6,
+                                     alpha=0.85, zorder=4, label=label))
+        track = np.array(v.track(seconds))
+        if len(track) > 1:
+            ax.plot(*track.T, color=VESSEL_COLOR, ls="-.", lw=1.0, zorder=3)
+            ax.plot(*track[-1], marker="o", ms=2.5, color=VESSEL_COLOR, zorder=3)  # where it is by then
+        if v.waypoints:
+            ax.plot(*np.array(v.waypoints).T, ls="none", marker="x", ms=4, color=VESSEL_COLOR, zorder=4)
+        label = None
+
+
+def draw_scenario(ax, scenario: Scenario, show_reference: bool = True, vessel_seconds: float = TRACK_SECONDS):
+    """Draw water, the current, obstacles (and their safety outline), vessels with their tracks
+    over ``vessel_seconds``, start, goal and the reference path (the still-water one).
 
     Obstacles reaching past the edge of the water (coastlines) are clipped to the water.
     Returns the reference ``(length, waypoints)``, or None when not shown or unreachable.
@@ -70,6 +103,8 @@ def draw_scenario(ax, scenario: Scenario, show_reference: bool = True):
         (0, 0), w, h, facecolor=WATER_COLOR, edgecolor="#1b4f72", lw=1.2, zorder=0
     )
     ax.add_patch(water)
+    if scenario.current is not None:
+        _draw_current(ax, scenario, water)
     for o in scenario.obstacles:
         patch = _obstacle_patch(o, facecolor=OBSTACLE_COLOR, edgecolor="#283747", lw=0.6, zorder=2)
         ax.add_patch(patch)
@@ -96,6 +131,7 @@ def draw_scenario(ax, scenario: Scenario, show_reference: bool = True):
                 path[:, 0], path[:, 1], color=REFERENCE_COLOR, ls="--", lw=1.4, zorder=3,
                 label=f"shortest path {length:.2f} m",
             )
+    _draw_vessels(ax, scenario, vessel_seconds)
     ax.add_patch(
         mpatches.Circle(
             scenario.goal, scenario.goal_radius, fill=False, edgecolor=GOAL_COLOR,

@@ -246,6 +246,25 @@ class Vessel:
         object.__setattr__(self, "radius", float(self.radius))
         object.__setattr__(self, "waypoints", tuple(_as_point(w) for w in self.waypoints))
 
+    def track(self, seconds: float) -> list[Point2]:
+        """The path of the vessel's first ``seconds`` at its speed, start first: the waypoints it
+        reaches and the point it gets to (for drawing; the simulator steps along the same path,
+        ending a step on each waypoint, so it is up to a step per waypoint behind this)."""
+        points, left = [self.start], self.speed * seconds
+        course = math.radians(self.heading_deg) if self.heading_deg is not None else 0.0
+        for w in self.waypoints:  # none for a constant vessel
+            (x, y) = points[-1]
+            course = math.atan2(w[1] - y, w[0] - x)
+            leg = math.dist((x, y), w)
+            if leg > left:
+                break
+            points.append(w)
+            left -= leg
+        if left > 0:  # part of the way to the next waypoint, or on along the last course
+            x, y = points[-1]
+            points.append((x + left * math.cos(course), y + left * math.sin(course)))
+        return points
+
     def to_dict(self) -> dict:
         d: dict[str, Any] = {"start": list(self.start)}
         if self.heading_deg is not None:
@@ -278,6 +297,13 @@ class Vortex:
     def peak_speed(self) -> float:
         return abs(self.strength) / (2.0 * math.pi * self.radius)
 
+    def velocity_at(self, point) -> Point2:
+        """The vortex's velocity (m/s) at ``point`` (the simulator's batched twin:
+        ``usv_torchrl.envs.currents.rankine_velocity``)."""
+        dx, dy = point[0] - self.center[0], point[1] - self.center[1]
+        per_r = self.strength / (2.0 * math.pi) / max(dx * dx + dy * dy, self.radius * self.radius)
+        return (-dy * per_r, dx * per_r)
+
     def to_dict(self) -> dict:
         return {"center": list(self.center), "strength": self.strength, "radius": self.radius}
 
@@ -292,6 +318,14 @@ class Current:
     def __post_init__(self):
         object.__setattr__(self, "uniform", _as_point(self.uniform))
         object.__setattr__(self, "vortices", tuple(self.vortices))
+
+    def velocity_at(self, point) -> Point2:
+        """The current's velocity (m/s) at ``point``: the drift plus every vortex."""
+        vx, vy = self.uniform
+        for v in self.vortices:
+            ux, uy = v.velocity_at(point)
+            vx, vy = vx + ux, vy + uy
+        return (vx, vy)
 
     @property
     def max_speed_bound(self) -> float:
