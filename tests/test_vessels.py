@@ -10,10 +10,15 @@ import pytest
 import torch
 from tensordict import TensorDict
 
+import usv_torchrl.train as train_mod
 from usv_torchrl.envs import VESSEL_FIELDS, USVEnv
 from usv_torchrl.envs.vessels import VesselTensors, advance, closest_approach, swept_vessel_hits
 from usv_torchrl.errors import ConfigError
 from usv_torchrl.scenario import Scenario, ScenarioError, Vessel
+from usv_torchrl.training.checkpoint import load_checkpoint
+from usv_torchrl.training.factories import load_config
+
+from conftest import TINY_RUN
 
 SOURCE = "maps/traffic.yaml"
 CONSTANT = {"start": [10, 18], "heading_deg": -90, "speed": 0.5, "radius": 0.6, "behaviour": "constant"}
@@ -349,3 +354,22 @@ def test_render_draws_vessels_and_their_tracks(tmp_path):
     tracks = [line.get_xydata().tolist() for line in ax.lines if line.get_linestyle() == "-."]
     assert tracks == [[[10, 18], [10, 16]], [[18, 2], [18, 4], [16, 4]]]
     assert render_scenario(s, tmp_path / "traffic.png").read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.e2e
+def test_a_tiny_training_run_on_a_map_with_vessels_and_a_current(tmp_path):
+    s = Scenario.from_dict({
+        "size": [20, 20], "start": [0, 0], "goal": [19, 19],
+        "obstacles": [{"rect": {"min": [9, 8], "max": [10, 10]}}],
+        "vessels": [CONSTANT, ROUTE],
+        "current": {"uniform": [0.1, 0.0], "vortices": [{"center": [14, 12], "strength": 2.0, "radius": 2.0}]},
+    })
+    path = s.to_yaml(tmp_path / "traffic.yaml")
+    cfg = load_config(overrides=[*TINY_RUN, "episodes=6", "eval.interval_episodes=3", "logger=csv",
+                                 f"scenario_file={path}", "env.k_vessels=2", "env.observe_current=true",
+                                 f"run_dir={tmp_path / 'run'}"])
+    final = train_mod.train(cfg)
+    assert final["reference_length"] > 0
+    state = load_checkpoint(tmp_path / "run" / "checkpoints" / "last.pt")
+    layout = state["header"]["observation"]
+    assert (layout["k_vessels"], layout["observe_current"], layout["dim"]) == (2, True, 15 + 4 * 5 + 14 + 2)
