@@ -373,3 +373,13 @@ def test_a_tiny_training_run_on_a_map_with_vessels_and_a_current(tmp_path):
     state = load_checkpoint(tmp_path / "run" / "checkpoints" / "last.pt")
     layout = state["header"]["observation"]
     assert (layout["k_vessels"], layout["observe_current"], layout["dim"]) == (2, True, 15 + 4 * 5 + 14 + 2)
+
+
+def test_cli_check_counts_vessels_and_the_current(tmp_path, capsys):
+    from usv_torchrl.scenario.__main__ import main
+
+    d = with_vessels(CONSTANT, ROUTE, current={"uniform": [0.3, 0.4]})
+    path = Scenario.from_dict(d).to_yaml(tmp_path / "traffic.yaml")
+    assert main(["check", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert ", 0 obstacles, 2 vessels, current <= 0.5 m/s, shortest path 26.870 m" in out

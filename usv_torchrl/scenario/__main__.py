@@ -27,16 +27,22 @@ PROG = "usv_torchrl.scenario"
 
 
 def summary_line(path: str, scenario: Scenario) -> str:
-    """One line: name, size, obstacle count by kind, reference length and detour ratio."""
+    """One line: name, size, obstacle count by kind (vessels and the current's top speed where there
+    are), reference length and detour ratio."""
     length, _ = shortest_path(scenario)
     straight = scenario.straight_line_length
     counts = scenario.obstacle_counts()
     kinds = ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))
     obstacles = f"{scenario.n_obstacles} obstacles" + (f" ({kinds})" if kinds else "")
     safety = f", safety {scenario.safety_radius:g} m" if scenario.safety_radius > 0 else ""
+    # only on maps that have them, so that the lines of other maps are as before
+    n_vessels = len(scenario.vessels)
+    traffic = f", {n_vessels} vessel{'s' if n_vessels != 1 else ''}" if n_vessels else ""
+    if scenario.current is not None:
+        traffic += f", current <= {scenario.current.max_speed_bound:.3g} m/s"
     return (
         f"{path}: {scenario.name or '(unnamed)'}, {scenario.width:g} x {scenario.height:g} m, "
-        f"{obstacles}{safety}, shortest path {length:.3f} m = {length / straight:.4f} x "
+        f"{obstacles}{safety}{traffic}, shortest path {length:.3f} m = {length / straight:.4f} x "
         f"straight line {straight:.3f} m"
     )
 
