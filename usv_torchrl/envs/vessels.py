@@ -21,7 +21,6 @@ from typing import Sequence
 
 import torch
 
-from usv_torchrl.envs.geometry import point_segment_distance
 from usv_torchrl.scenario import Scenario
 
 
@@ -121,8 +120,11 @@ def swept_vessel_hits(
     A head-on pass that crosses between two steps is caught (both end points are far apart).
     """
     r0 = p0.unsqueeze(-2) - q0
-    r1 = p1.unsqueeze(-2) - q1
-    return point_segment_distance(torch.zeros_like(r0), r0, r1) <= reach
+    d = (p1.unsqueeze(-2) - q1) - r0
+    # the segment's point nearest the origin, r0 + t d, compared squared (no square root)
+    t = (-(r0 * d).sum(-1) / (d * d).sum(-1).clamp_min(1e-12)).clamp(0.0, 1.0)
+    nearest = r0 + t.unsqueeze(-1) * d
+    return (nearest * nearest).sum(-1) <= reach * reach
 
 
 def closest_approach(relative_position: torch.Tensor, relative_velocity: torch.Tensor):
