@@ -4,7 +4,7 @@ The free-water geometry (:mod:`usv_torchrl.scenario.free_water`: obstacles grown
 planner, ``path_exists``, ``NoPathError``) lives here because validation needs it; the planner
 reads it too. Drawing lives in :mod:`usv_torchrl.scenario.render` (it draws the planner's
 reference path, and matplotlib is slow to import, so it is imported on demand) and the CLI in
-``python -m usv_torchrl.scenario``.
+``python -m usv_torchrl.scenario``. ``traffic`` adds seeded random vessels by COLREG encounter.
 """
 
 from usv_torchrl.scenario.errors import ScenarioError
@@ -23,8 +23,10 @@ from usv_torchrl.scenario.schema import (
     Vessel,
     Vortex,
 )
+from usv_torchrl.scenario.traffic import ENCOUNTER_KINDS, random_traffic
 
 __all__ = [
+    "ENCOUNTER_KINDS",
     "MAX_COORDINATE",
     "OBSTACLE_KINDS",
     "VESSEL_BEHAVIOURS",
@@ -41,4 +43,5 @@ __all__ = [
     "Vortex",
     "random_scenario",
     "random_scenarios",
+    "random_traffic",
 ]
