@@ -3,6 +3,7 @@ track and makes the encounter it was drawn for (checked with the COLREG classifi
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -11,7 +12,7 @@ import torch
 from usv_torchrl.envs.colregs import Encounter, classify_encounter, encounter_angles
 from usv_torchrl.envs.vessels import closest_approach
 from usv_torchrl.resources import conf_dir
-from usv_torchrl.scenario import ENCOUNTER_KINDS, GenerationError, Scenario, Vessel, random_traffic
+from usv_torchrl.scenario import ENCOUNTER_KINDS, GenerationError, Scenario, ScenarioError, Vessel, random_traffic
 
 OPEN = Scenario.from_yaml(conf_dir() / "scenario" / "open_20x20.yaml")
 ROLE = {
@@ -74,3 +75,35 @@ def test_bad_arguments():
     with pytest.raises(GenerationError, match=r"vessels: could not place vessel 0 \(overtaking\)"):
         random_traffic(OPEN, 0, n_vessels=1, encounters={"overtaking": 1}, meet_fraction=(1e-9, 1e-9),
                        radius_range=(0.6, 0.6))
+
+
+# --------------------------------------------------------------------------------------
+# traffic on the training pool
+# --------------------------------------------------------------------------------------
+
+def test_a_generated_pool_with_traffic():
+    from usv_torchrl.training.factories import load_config, load_map_pool
+
+    small = ["scenario=random", "scenario.generator.n_maps=4", "scenario.generator.n_obstacles=[1,3]",
+             "eval.suite_maps=3"]
+    cfg = load_config(overrides=[*small, "scenario.generator.traffic={n_vessels:[1,3],boat_speed:1.0}"])
+    pool, held_out, gen = load_map_pool(cfg)
+    assert gen.traffic == {"n_vessels": [1, 3], "boat_speed": 1.0}
+    assert all(1 <= len(s.vessels) <= 3 for s in pool + held_out)
+    again, _, _ = load_map_pool(cfg)
+    assert again == pool and {s.vessels for s in pool}.isdisjoint({s.vessels for s in held_out})
+    # without traffic the same maps, without vessels
+    plain, _, _ = load_map_pool(load_config(overrides=small))
+    assert [dataclasses.replace(s, vessels=()) for s in pool] == plain
+
+
+def test_traffic_section_errors_name_the_file_and_field():
+    from usv_torchrl.training.map_pool import generator_config
+
+    for traffic, field, problem in (({"n_vesels": 2}, "generator.traffic.n_vesels", "unknown key"),
+                                    ([2], "generator.traffic", "must be a mapping"),
+                                    ({"speed_range": [0.5, 3.0]}, "generator.traffic", "1.4 x")):
+        with pytest.raises(ScenarioError) as info:
+            generator_config({"generator": {"n_maps": 2, "traffic": traffic}}, source="conf/scenario/random.yaml")
+        assert (info.value.source, info.value.field) == ("conf/scenario/random.yaml", field)
+        assert problem in info.value.problem

@@ -90,7 +90,7 @@ def _range(value, name: str, positive: bool = True) -> tuple[float, float]:
 
 def random_traffic(
     scenario: Scenario,
-    seed: int,
+    seed: int | Sequence[int],
     n_vessels: int | tuple[int, int] = (2, 8),
     encounters: Mapping[str, float] | None = None,
     speed_range: tuple[float, float] = (0.3, 1.0),
@@ -103,8 +103,9 @@ def random_traffic(
 
     ``encounters`` weighs the kinds of ``ENCOUNTER_KINDS`` (default: all equally); ``n_vessels``
     is a count or a ``(lo, hi)`` range; ``track`` the boat's nominal path (``[[x, y], ...]``,
-    start first; default the straight line start -> goal). The same arguments give the same
-    vessels. Raises ``GenerationError`` when a vessel cannot be placed clear of the start and goal.
+    start first; default the straight line start -> goal); ``seed`` an int or a sequence of ints
+    (``numpy.random.default_rng``'s entropy). The same arguments give the same vessels. Raises
+    ``GenerationError`` when a vessel cannot be placed clear of the start and goal.
     """
     if isinstance(n_vessels, numbers.Integral) and not isinstance(n_vessels, bool):
         lo_n = hi_n = int(n_vessels)

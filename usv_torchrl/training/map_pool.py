@@ -10,6 +10,10 @@ obstacle count, so a curriculum only has to grow the prefix the env draws from
 
 Held-out maps (periodic evaluation, ``usv_torchrl.evaluate`` suites) come from other seeds than
 the pool's; :func:`validation_maps` derives them so that they never coincide with a pool map.
+
+A ``traffic`` sub-section (the keyword arguments of ``usv_torchrl.scenario.random_traffic``) adds
+seeded vessels to every map, pool and held-out alike, each map's from its own seed; a boat then
+meets its map's traffic at every reset.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from typing import Any
 from usv_torchrl.errors import ConfigError
 from usv_torchrl.scenario import Scenario, ScenarioError
 from usv_torchrl.scenario.generator import GENERATOR_KINDS, random_scenarios
+from usv_torchrl.scenario.traffic import random_traffic
 
 __all__ = ["GeneratorConfig", "is_generated", "generator_config", "map_pool", "validation_maps",
            "curriculum_limit"]
@@ -28,6 +33,10 @@ __all__ = ["GeneratorConfig", "is_generated", "generator_config", "map_pool", "v
 #: Offset between the pool's seed and the held-out maps' seed (any fixed value works: maps from
 #: different SeedSequence roots are independent draws).
 VALIDATION_SEED_OFFSET = 1_000_003
+#: Tags the traffic's seeds (``[seed, map number, TRAFFIC_SEED_TAG]``), apart from the maps' own.
+TRAFFIC_SEED_TAG = 13
+#: Keys of the ``traffic`` sub-section: the keyword arguments of ``random_traffic``.
+TRAFFIC_KEYS = ("n_vessels", "encounters", "speed_range", "radius_range", "boat_speed", "meet_fraction")
 
 
 @dataclass
@@ -45,10 +54,11 @@ class GeneratorConfig:
     clearance: float = 1.0
     goal_radius: float = 0.5
     safety_radius: float = 0.0
+    traffic: Any = None  # None: no vessels; else random_traffic's keyword arguments (TRAFFIC_KEYS)
 
     def generator_kwargs(self) -> dict[str, Any]:
         d = asdict(self)
-        d.pop("n_maps"), d.pop("seed")
+        d.pop("n_maps"), d.pop("seed"), d.pop("traffic")
         d["size"] = tuple(d["size"])
         d["n_obstacles"] = tuple(d["n_obstacles"])
         d["kinds"] = tuple(d["kinds"])
@@ -57,6 +67,22 @@ class GeneratorConfig:
             if d[k] is not None and d[k] != "random":
                 d[k] = tuple(float(v) for v in d[k])
         return d
+
+
+    def traffic_kwargs(self) -> dict[str, Any]:
+        d = dict(self.traffic or {})
+        for k in ("n_vessels", "speed_range", "radius_range", "meet_fraction"):
+            if isinstance(d.get(k), list):
+                d[k] = tuple(d[k])
+        return d
+
+
+def _with_traffic(cfg: GeneratorConfig, maps: list[Scenario], seed: int) -> list[Scenario]:
+    """``maps`` with the seeded traffic of ``cfg.traffic`` added (unchanged without it)."""
+    if cfg.traffic is None:
+        return maps
+    kw = cfg.traffic_kwargs()
+    return [random_traffic(s, [seed, i, TRAFFIC_SEED_TAG], **kw) for i, s in enumerate(maps)]
 
 
 def is_generated(scenario_cfg: Any) -> bool:
@@ -83,18 +109,35 @@ def generator_config(scenario_cfg: dict, source: str = "conf/scenario/random.yam
         raise ScenarioError(f"no map could be generated: {e.problem}", source=source, field="generator") from e
     except ValueError as e:
         raise ScenarioError(str(e), source=source, field="generator") from e
+    if cfg.traffic is not None:
+        if not isinstance(cfg.traffic, dict):
+            raise ScenarioError(f"must be a mapping (or null), got {cfg.traffic!r}", source=source,
+                                field="generator.traffic")
+        unknown = sorted(set(cfg.traffic) - set(TRAFFIC_KEYS))
+        if unknown:
+            raise ScenarioError(f"unknown key(s) {unknown}; known: {list(TRAFFIC_KEYS)}", source=source,
+                                field=f"generator.traffic.{unknown[0]}")
+        try:  # random_traffic's own argument checks, on one map
+            _with_traffic(cfg, random_scenarios(1, seed=cfg.seed, **cfg.generator_kwargs()), cfg.seed)
+        except ScenarioError as e:
+            raise ScenarioError(f"no traffic could be generated: {e.problem}", source=source,
+                                field="generator.traffic") from e
+        except ValueError as e:
+            raise ScenarioError(str(e), source=source, field="generator.traffic") from e
     return cfg
 
 
 def map_pool(cfg: GeneratorConfig, name: str = "random") -> list[Scenario]:
     """``cfg.n_maps`` solvable maps, ordered by obstacle count (ties: generation order)."""
     maps = random_scenarios(cfg.n_maps, seed=cfg.seed, name=name, **cfg.generator_kwargs())
+    maps = _with_traffic(cfg, maps, cfg.seed)
     return sorted(maps, key=lambda s: len(s.obstacles))  # sorted() is stable
 
 
 def validation_maps(cfg: GeneratorConfig, n: int, name: str = "heldout") -> list[Scenario]:
     """``n`` maps from the same distribution as the pool, from a seed the pool never used."""
-    return random_scenarios(int(n), seed=cfg.seed + VALIDATION_SEED_OFFSET, name=name, **cfg.generator_kwargs())
+    seed = cfg.seed + VALIDATION_SEED_OFFSET
+    return _with_traffic(cfg, random_scenarios(int(n), seed=seed, name=name, **cfg.generator_kwargs()), seed)
 
 
 def curriculum_limit(pool_size: int, progress: float, start_fraction: float, ramp: float) -> int:
