@@ -6,6 +6,12 @@ with one torch thread. The test replays the same rollouts and asks for bit-ident
 key of every transition (observation, state, reward and its terms, done flags), with automatic
 partial resets, both search directions, per-reset map sampling and route guidance. The new options
 left at their defaults and set to their defaults explicitly must give the same bits.
+
+The bits are those of this machine's CPU kernels (torch 2.14.1). On hardware whose vectorized
+sin / cos round differently, record again from the base code, e.g. in a scratch worktree:
+``git worktree add /tmp/base 5a42f21 && cp tests/test_default_transitions.py /tmp/base/tests/ &&
+(cd /tmp/base && PYTHONPATH=. python tests/test_default_transitions.py --record)`` and copy
+``/tmp/base/tests/data/default_transitions.pt`` here.
 """
 
 from __future__ import annotations
