@@ -656,6 +656,8 @@ class USVEnv(EnvBase):
                 tables, q0, self._vessel_heading, self._vessel_waypoint, self.limits.dt
             )
             reach = self._vessel_reach(tables, self._map_index)
+            # A boat that reached the goal stopped there, but the sweep moves it to the goal over the
+            # whole step: it may count a vessel that passes the goal later in that step (conservative).
             vessel_hit = (swept_vessel_hits(p0, p1, q0, self._vessel_position, reach) & tables.valid).any(-1)
         obs, min_clearance = self._observe(sd1)
         size = self._pool_size[self._map_index] if self._per_boat_maps else self._pool_size[:1]
