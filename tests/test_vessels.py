@@ -144,6 +144,7 @@ def run_vessels(tables: VesselTensors, steps: int, dt: float = 1.0):
 
 def test_constant_vessel_keeps_course_and_speed():
     tables = tables_of(Vessel((10, 18), -90, 0.5, 0.6), Vessel((1, 1), 30, 2.0, 0.6))
+    assert not tables.has_routes  # the route logic is skipped
     track, heading, _ = run_vessels(tables, 3, dt=0.5)
     assert torch.allclose(track[:, 0, 0], torch.tensor([[10, 18], [10, 17.75], [10, 17.5], [10, 17.25]]))
     c, s = math.cos(math.radians(30)), math.sin(math.radians(30))

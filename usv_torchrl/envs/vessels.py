@@ -36,6 +36,9 @@ class VesselTensors:
     waypoints: torch.Tensor  # [M, V, W, 2]
     n_waypoints: torch.Tensor  # [M, V] long
     valid: torch.Tensor  # [M, V] bool
+    has_routes: bool = True  # whether any vessel is a route vessel (False: the route logic is skipped)
+
+    _TENSORS = ("start", "heading", "speed", "radius", "is_route", "waypoints", "n_waypoints", "valid")
 
     @property
     def n_vessels(self) -> int:
@@ -62,12 +65,12 @@ class VesselTensors:
                     t.waypoints[i, j, : len(x.waypoints)] = torch.tensor(x.waypoints)
                 t.n_waypoints[i, j] = len(x.waypoints)
                 t.valid[i, j] = True
-        return cls(**{k: getattr(t, k).to(device) for k in t.__dataclass_fields__})
+        return cls(**{k: getattr(t, k).to(device) for k in cls._TENSORS}, has_routes=bool(t.is_route.any()))
 
     def select(self, index: torch.Tensor) -> VesselTensors:
         """Rows ``index`` of the leading dimension: ``pool.select(map_index)`` gives one row per boat,
         and selecting from that, a subset of boats."""
-        return VesselTensors(**{k: getattr(self, k)[index] for k in self.__dataclass_fields__})
+        return VesselTensors(**{k: getattr(self, k)[index] for k in self._TENSORS}, has_routes=self.has_routes)
 
     def initial_state(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """``(position, heading, waypoint index)`` at the start of an episode."""
@@ -90,6 +93,8 @@ def _target(tables: VesselTensors, waypoint: torch.Tensor) -> tuple[torch.Tensor
 
 def aim(tables: VesselTensors, position: torch.Tensor, heading: torch.Tensor, waypoint: torch.Tensor) -> torch.Tensor:
     """The course of each vessel: at its next waypoint (route vessels with one left), else ``heading``."""
+    if not tables.has_routes:
+        return heading
     target, has_target = _target(tables, waypoint)
     to_target = target - position
     bearing = torch.atan2(to_target[..., 1], to_target[..., 0])
@@ -101,9 +106,11 @@ def advance(
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """One step of every vessel: ``(position, heading, waypoint)`` after it (see the module docstring)."""
     step = tables.speed * dt
+    moved = position + step.unsqueeze(-1) * torch.stack((heading.cos(), heading.sin()), dim=-1)
+    if not tables.has_routes:
+        return moved, heading, waypoint
     target, has_target = _target(tables, waypoint)
     arrive = has_target & ((target - position).norm(dim=-1) <= step)
-    moved = position + step.unsqueeze(-1) * torch.stack((heading.cos(), heading.sin()), dim=-1)
     position = torch.where(arrive.unsqueeze(-1), target, moved)
     waypoint = waypoint + arrive.long()
     return position, aim(tables, position, heading, waypoint), waypoint
