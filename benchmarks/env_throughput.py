@@ -4,6 +4,7 @@
     .venv/bin/python benchmarks/env_throughput.py --quick    # short run (~30 s)
     .venv/bin/python benchmarks/env_throughput.py --profile  # + where the time goes at N = 8192
     .venv/bin/python benchmarks/env_throughput.py --threads 2 1  # one set of tables per thread count
+    .venv/bin/python benchmarks/env_throughput.py --traffic  # + 8 vessels and a current per map (issue #13)
 
 Measured, for each scenario, boat count ``N`` and observation size ``K`` (5 nearest or all):
 
@@ -13,6 +14,11 @@ Measured, for each scenario, boat count ``N`` and observation size ``K`` (5 near
   collector pays: spec checks, ``step_mdp``, auto-resets, stacking of the trajectory);
 - ``gym``: ``USVGymEnv.step`` on one boat, reset on done.
 
+With ``--traffic`` each scenario also runs (K = 5 only) with 8 seeded vessels
+(``random_traffic``, every encounter kind), a current (uniform drift + 2 Rankine vortices) and
+the observation of both (``k_vessels=3``, ``observe_current``); the target there (issue #13) is
+``_step`` at N = 8192 >= 500,000/s.
+
 Each figure is env-steps/s (boat-steps: ``N x T / seconds``), the best of ``--repeats`` runs of
 about ``--seconds`` each after a warm-up; the median is shown beside it. The script prints
 markdown.
@@ -21,6 +27,7 @@ markdown.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import platform
 import statistics
@@ -37,9 +44,19 @@ from tensordict import TensorDict  # noqa: E402
 
 from usv_torchrl.envs import USVEnv, USVGymEnv  # noqa: E402
 from usv_torchrl.envs.gym_env import resolve_scenario  # noqa: E402
+from usv_torchrl.scenario import Current, Scenario, Vortex, random_traffic  # noqa: E402
 
 TARGET_ROLLOUT_8192 = 2_000_000
 TARGET_RATIO = 300
+TARGET_TRAFFIC_STEP_8192 = 500_000
+TRAFFIC_OPTIONS = {"k_nearest": 5, "k_vessels": 3, "observe_current": True}
+
+
+def with_traffic(scenario: Scenario) -> Scenario:
+    """``scenario`` with 8 seeded vessels and a current (a drift and two vortices, <= 0.4 m/s)."""
+    w, h = scenario.size
+    current = Current((0.05, 0.0), (Vortex((0.3 * w, 0.6 * h), 1.5, 1.5), Vortex((0.7 * w, 0.3 * h), -1.5, 1.5)))
+    return random_traffic(dataclasses.replace(scenario, current=current), seed=0, n_vessels=8)
 
 
 def cpu_model() -> str:
@@ -207,6 +224,18 @@ def run_tables(args, seconds: float, repeats: int, threads: int) -> None:
                 print(f"| {name} ({sc.n_obstacles} obst.) | {k_label} | {n} | {fmt(s[0])} ({fmt(s[1])}) | "
                       f"{fmt(r[0])} ({fmt(r[1])}) | {ratio} |", flush=True)
                 del env
+        if args.traffic:
+            traffic = with_traffic(sc)
+            for n in args.sizes:
+                env = USVEnv(traffic, batch_size=[n], **TRAFFIC_OPTIONS)
+                env.set_seed(0)
+                torch.manual_seed(0)
+                s = bench_step(env, seconds, repeats)
+                r = bench_rollout(env, seconds, repeats)
+                results[(name, "traffic", n, "step")] = s
+                print(f"| {name} + 8 vessels, current | 5, 3 vessels | {n} | {fmt(s[0])} ({fmt(s[1])}) | "
+                      f"{fmt(r[0])} ({fmt(r[1])}) | |", flush=True)
+                del env
 
     print("\n| scenario | K | gymnasium `step`, 1 boat (reset on done) |")
     print("|---|---|---:|")
@@ -228,6 +257,11 @@ def run_tables(args, seconds: float, repeats: int, threads: int) -> None:
         print(f"\nTargets ({first}, K=5, {threads} thread(s)): rollout at N=8192 >= {fmt(TARGET_ROLLOUT_8192)}/s: "
               f"{'met' if r8k >= TARGET_ROLLOUT_8192 else 'MISSED'} ({fmt(r8k)}); "
               f"N=8192 / N={small} >= {TARGET_RATIO}x: {'met' if ratio >= TARGET_RATIO else 'MISSED'} ({ratio:,.0f}x)")
+    if (first, "traffic", 8192, "step") in results:
+        s8k = results[(first, "traffic", 8192, "step")][0]
+        print(f"\nTarget ({first} + 8 vessels and a current, {threads} thread(s)): `_step` at N=8192 >= "
+              f"{fmt(TARGET_TRAFFIC_STEP_8192)}/s: {'met' if s8k >= TARGET_TRAFFIC_STEP_8192 else 'MISSED'} "
+              f"({fmt(s8k)})")
     print(f"\nLoad average at the end: {load_average()}\n")
     if args.profile:
         profile_rollout(first, big, steps=10 if args.quick else 30)
@@ -243,6 +277,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=None, help="measurements per figure (default 3)")
     ap.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024, 8192])
     ap.add_argument("--scenarios", nargs="+", default=["paper_20x20", "map_25x25_80"])
+    ap.add_argument("--traffic", action="store_true",
+                    help="also measure each scenario with 8 vessels and a current (K=5, k_vessels=3, flow sensor)")
     ap.add_argument("--profile", action="store_true",
                     help="also profile rollout at the largest N on the first scenario")
     args = ap.parse_args(argv)
