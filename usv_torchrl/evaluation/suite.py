@@ -22,6 +22,7 @@ import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from usv_torchrl.envs.usv_env import USVEnv
+from usv_torchrl.evaluation.encounters import episode_encounters
 from usv_torchrl.evaluation.greedy import clearance_function
 from usv_torchrl.evaluation.paths import json_float, path_clearance, segment_lengths
 from usv_torchrl.planning.shortest_path import shortest_path
@@ -33,11 +34,14 @@ __all__ = [
     "PER_MAP_KEYS",
     "AGGREGATE_KEYS",
     "SuiteResult",
+    "TRAFFIC_AGGREGATE_KEYS",
+    "TRAFFIC_PER_MAP_KEYS",
     "suite_env_options",
     "make_suite_env",
     "suite_evaluation",
     "reference_suite",
     "aggregate_metrics",
+    "traffic_aggregate",
     "generated_suite",
     "first_done_step",
     "load_scenario_dir",
@@ -52,6 +56,11 @@ PER_MAP_KEYS = (
     "reference_length", "path_ratio", "min_clearance", "mean_abs_heading_change_deg",
     "max_heading_change_deg", "final_goal_distance", "n_obstacles",
 )
+
+#: per-map keys added when the maps have vessels (``docs/metrics.md``, "Encounters")
+TRAFFIC_PER_MAP_KEYS = ("vessel_collision", "n_encounters", "compliant_encounters", "near_misses", "encounters")
+#: aggregate keys added when the maps have vessels
+TRAFFIC_AGGREGATE_KEYS = ("vessel_collision_rate", "encounters", "colregs_compliance_rate", "near_miss_rate")
 
 #: keys of every aggregate dict
 AGGREGATE_KEYS = (
@@ -256,8 +265,46 @@ def suite_evaluation(
         })
         trajectories.append(traj)
     aggregate = aggregate_metrics(per_map, policy_name)
+    if env.n_vessels:
+        _add_encounters(per_map, td, ep, scenarios, env.limits.dt)
+        aggregate.update(traffic_aggregate(per_map))
     aggregate["max_steps"] = int(env.config.max_steps)
     return SuiteResult(per_map, aggregate, trajectories)
+
+
+def _add_encounters(per_map: list[dict], td, ep: dict, scenarios: Sequence[Scenario], dt: float) -> None:
+    """Each map's COLREG encounters over its first episode (``TRAFFIC_PER_MAP_KEYS``)."""
+    nxt = td.get("next")
+    vessels = torch.cat((td.get("vessel_position")[:, :1], nxt.get("vessel_position")), 1).cpu()  # [N, T + 1, V, 2]
+    heading = torch.cat((td.get("heading")[:, :1], nxt.get("heading")), 1)[..., 0].cpu()  # [N, T + 1]
+    position = torch.cat((td.get("position")[:, :1], nxt.get("position")), 1).cpu()
+    hit = nxt.get("vessel_collision")[..., 0].cpu()
+    for i, s in enumerate(scenarios):
+        last, v = int(ep["last"][i]), len(s.vessels)
+        found = [] if v == 0 else episode_encounters(
+            position[i, : last + 2], heading[i, : last + 2], vessels[i, : last + 2, :v],
+            torch.tensor([x.radius for x in s.vessels]), dt=dt,
+        )
+        per_map[i].update(
+            vessel_collision=bool(hit[i, last]) and bool(ep["collision"][i]),
+            n_encounters=len(found),
+            compliant_encounters=sum(bool(e["compliant"]) for e in found),
+            near_misses=sum(e["near_miss"] for e in found),
+            encounters=found,
+        )
+
+
+def traffic_aggregate(per_map: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """The suite's traffic figures (``TRAFFIC_AGGREGATE_KEYS``) from per-map dicts that have them."""
+    n = len(per_map)
+    encounters = sum(m["n_encounters"] for m in per_map)
+    return {
+        "vessel_collision_rate": sum(m["vessel_collision"] for m in per_map) / n,
+        "encounters": encounters,
+        "colregs_compliance_rate": (sum(m["compliant_encounters"] for m in per_map) / encounters
+                                    if encounters else None),
+        "near_miss_rate": sum(m["near_misses"] for m in per_map) / encounters if encounters else None,
+    }
 
 
 def reference_suite(scenarios: Sequence[Scenario], policy_name: str = "shortest_path") -> SuiteResult:

@@ -1,0 +1,138 @@
+"""COLREG metrics of one episode: each encounter classified when it begins, its closest
+approach, near misses and compliance with rules 13-17 (``docs/metrics.md``, "Encounters").
+
+Input: one boat's trajectory and its vessels' (the env's ``position``, ``heading`` and
+``vessel_position`` over an episode, the reset state first). Velocities (for the CPA) and the
+vessels' courses are those of the last step's displacements. All angles of the rules are those
+of ``usv_torchrl.envs.colregs``.
+
+An encounter **begins** at the first step at which the vessel is within ``detection_range``
+(hull clearance) and on a course that brings it within ``safety_domain`` of the boat (the CPA
+clearance, at constant velocities, is below it and the TCPA is ahead); its class is
+``classify_encounter`` at that step and never changes. The **closest approach** is the smallest
+hull clearance from the beginning to the end of the episode (at step ``cpa_step``); a **near
+miss** is one below ``safety_domain``. **Compliance** (judged up to ``cpa_step``; the heading
+change is the boat's, from the beginning):
+
+* ``crossing_give_way`` (rule 15 with 16): an alteration to starboard of at least
+  ``min_alteration_deg``, none to port of as much, the boat passing astern of the vessel (behind
+  it, in the vessel's frame, at the closest approach), and no near miss;
+* ``head_on`` (rule 14): the same alterations, and passing port to port (the vessel on the boat's
+  port side at the closest approach), no near miss;
+* ``overtaking`` (rule 13): keeping clear, no near miss;
+* ``crossing_stand_on`` and ``overtaken`` (rule 17): course kept within ``stand_on_tolerance_deg``
+  while the vessel's clearance exceeds ``action_distance`` (closer in, the boat may act); for a
+  crossing, no alteration to port at any time (17(c)); and no contact.
+
+Speeds are not judged (the boat's speed is its own business here); nor is whether an alteration
+was "early" beyond coming before the closest approach.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+
+from usv_torchrl.envs.colregs import Encounter, classify_encounter, encounter_angles, wrap_degrees
+from usv_torchrl.envs.vessels import closest_approach
+
+__all__ = ["EncounterRules", "episode_encounters", "ENCOUNTER_NAMES"]
+
+ENCOUNTER_NAMES = {e: e.name.lower() for e in Encounter}
+
+
+@dataclass(frozen=True)
+class EncounterRules:
+    """The distances (m, hull clearances) and angles (deg) the judgement uses."""
+
+    detection_range: float = 10.0  # half the paper's 20 m map
+    safety_domain: float = 1.0
+    action_distance: float = 2.0
+    min_alteration_deg: float = 10.0
+    stand_on_tolerance_deg: float = 10.0
+
+
+def _step_velocity(position: torch.Tensor, dt: float) -> torch.Tensor:
+    """Velocity of each state: the displacement that led to it over ``dt`` (what was seen by then;
+    the first state takes the first step's)."""
+    v = (position[1:] - position[:-1]) / dt
+    return torch.cat((v[:1], v), 0)
+
+
+def episode_encounters(
+    boat_position: torch.Tensor,
+    boat_heading: torch.Tensor,
+    vessel_position: torch.Tensor,
+    vessel_radius: torch.Tensor,
+    dt: float = 1.0,
+    rules: EncounterRules = EncounterRules(),
+) -> list[dict]:
+    """One dict per vessel that the boat encountered (in vessel order), JSON-friendly.
+
+    Shapes: ``boat_position [T, 2]``, ``boat_heading [T]`` (rad), ``vessel_position [T, V, 2]``,
+    ``vessel_radius [V]``, with ``T >= 2`` states one step ``dt`` apart. Keys: ``vessel``,
+    ``encounter`` (a name of ``Encounter``, lower case), ``begin_step``, ``cpa_step``,
+    ``min_clearance`` (m), ``near_miss``, ``compliant``, ``failures`` (why not, e.g.
+    ``"port alteration"``).
+    """
+    p = boat_position.double()
+    q = vessel_position.double()
+    own_velocity = _step_velocity(p, dt)  # [T, 2]
+    vessel_velocity = _step_velocity(q, dt)  # [T, V, 2]
+    vessel_course = torch.atan2(vessel_velocity[..., 1], vessel_velocity[..., 0])  # [T, V]; at rest: 0
+    radius = vessel_radius.double()
+    offset = q - p[:, None]  # [T, V, 2]
+    clearance = offset.norm(dim=-1) - radius  # [T, V]
+    dcpa, tcpa = closest_approach(offset, vessel_velocity - own_velocity[:, None])
+    risk = (clearance <= rules.detection_range) & (dcpa - radius < rules.safety_domain) & (tcpa > 0)
+    bearing, course_difference = encounter_angles(p[:, None], boat_heading.double()[:, None], q, vessel_course)
+    roles = classify_encounter(bearing, course_difference)  # [T, V]
+    heading_deg = torch.rad2deg(boat_heading.double())
+    out = []
+    for j in range(q.shape[1]):
+        steps = risk[:, j].nonzero()
+        if len(steps) == 0:
+            continue
+        b = int(steps[0])
+        role = Encounter(int(roles[b, j]))
+        c = b + int(clearance[b:, j].argmin())
+        min_clear = float(clearance[c, j])
+        turn = wrap_degrees(heading_deg[b : c + 1] - heading_deg[b])  # + port, - starboard
+        starboard = bool((turn <= -rules.min_alteration_deg).any())
+        port = bool((turn >= rules.min_alteration_deg).any())
+        near_miss = min_clear < rules.safety_domain
+        failures = []
+        if role in (Encounter.CROSSING_GIVE_WAY, Encounter.HEAD_ON):
+            if not starboard:
+                failures.append("no starboard alteration")
+            if port:
+                failures.append("port alteration")
+            if role == Encounter.CROSSING_GIVE_WAY:
+                # behind the vessel: the boat's offset from it points against its course
+                course = vessel_course[c, j]
+                along = -(offset[c, j, 0] * torch.cos(course) + offset[c, j, 1] * torch.sin(course))
+                if along >= 0:
+                    failures.append("passed ahead")
+            elif bearing[c, j] <= 0:
+                failures.append("passed starboard to starboard")
+            if near_miss:
+                failures.append("near miss")
+        elif role == Encounter.OVERTAKING:
+            if near_miss:
+                failures.append("near miss")
+        elif role in (Encounter.CROSSING_STAND_ON, Encounter.OVERTAKEN):
+            far = clearance[b : c + 1, j] > rules.action_distance
+            if bool((turn.abs() > rules.stand_on_tolerance_deg)[far].any()):
+                failures.append("course not kept")
+            if role == Encounter.CROSSING_STAND_ON and port:
+                failures.append("port alteration")
+            if min_clear <= 0:
+                failures.append("contact")
+        out.append({
+            "vessel": j, "encounter": ENCOUNTER_NAMES[role], "begin_step": b, "cpa_step": c,
+            "min_clearance": min_clear if math.isfinite(min_clear) else None, "near_miss": near_miss,
+            "compliant": not failures if role != Encounter.NONE else None, "failures": failures,
+        })
+    return out
