@@ -6,6 +6,8 @@
 * ``TINY_RUN``: the overrides that make a training run take seconds (4 boats per collector,
   30-step episodes, 32-unit networks); a test adds its own run length, evaluation interval and
   logger. Import it with ``from conftest import TINY_RUN``.
+* ``scenario_error(d, source, **kw)``: the message of the ``ScenarioError`` that
+  ``Scenario.from_dict(d, source=source, **kw)`` raises, checked to start with the source.
 * ``@pytest.mark.e2e``: whole training runs and CLI subprocesses; ``pytest -m "not e2e"`` is the
   fast loop.
 """
@@ -27,3 +29,13 @@ def _one_torch_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(n)
+
+
+def scenario_error(d, source: str = "maps/test.yaml", **kw) -> str:
+    from usv_torchrl.scenario import Scenario, ScenarioError
+
+    with pytest.raises(ScenarioError) as info:
+        Scenario.from_dict(d, source=source, **kw)
+    msg = str(info.value)
+    assert msg.startswith(source + ": "), msg
+    return msg

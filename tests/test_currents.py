@@ -12,7 +12,9 @@ from usv_torchrl.envs import CURRENT_FIELDS, USVEnv, USVEnvConfig
 from usv_torchrl.envs.currents import CurrentTensors
 from usv_torchrl.envs.kinematics import integrate
 from usv_torchrl.errors import ConfigError
-from usv_torchrl.scenario import Current, Rect, Scenario, ScenarioError, Vortex
+from usv_torchrl.scenario import Current, Rect, Scenario, Vortex
+
+from conftest import scenario_error
 
 SOURCE = "maps/flow.yaml"
 
@@ -24,11 +26,7 @@ def with_current(current, **over) -> dict:
 
 
 def error_of(d) -> str:
-    with pytest.raises(ScenarioError) as info:
-        Scenario.from_dict(d, source=SOURCE)
-    msg = str(info.value)
-    assert msg.startswith(SOURCE + ": "), msg
-    return msg
+    return scenario_error(d, SOURCE)
 
 
 # --------------------------------------------------------------------------------------

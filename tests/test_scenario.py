@@ -15,6 +15,8 @@ from usv_torchrl.planning import shortest_path
 from usv_torchrl.scenario import Circle, NoPathError, Polygon, Rect, Scenario, ScenarioError
 from usv_torchrl.scenario.__main__ import main
 
+from conftest import scenario_error
+
 ROOT = Path(__file__).resolve().parents[1]
 PRESETS = ROOT / "conf" / "scenario"
 PRESET_NAMES = [
@@ -39,12 +41,7 @@ def with_obstacle(obstacle, n_before: int = 0) -> dict:
     return base(obstacles=[*fillers, obstacle])
 
 
-def error_of(d, source="maps/test.yaml", **kw) -> str:
-    with pytest.raises(ScenarioError) as info:
-        Scenario.from_dict(d, source=source, **kw)
-    msg = str(info.value)
-    assert msg.startswith(source + ": "), msg
-    return msg
+error_of = scenario_error
 
 
 # --------------------------------------------------------------------------------------

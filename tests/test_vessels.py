@@ -18,7 +18,7 @@ from usv_torchrl.scenario import Scenario, ScenarioError, Vessel
 from usv_torchrl.training.checkpoint import load_checkpoint
 from usv_torchrl.training.factories import load_config
 
-from conftest import TINY_RUN
+from conftest import TINY_RUN, scenario_error
 
 SOURCE = "maps/traffic.yaml"
 CONSTANT = {"start": [10, 18], "heading_deg": -90, "speed": 0.5, "radius": 0.6, "behaviour": "constant"}
@@ -32,11 +32,7 @@ def with_vessels(*vessels, **over) -> dict:
 
 
 def error_of(d) -> str:
-    with pytest.raises(ScenarioError) as info:
-        Scenario.from_dict(d, source=SOURCE)
-    msg = str(info.value)
-    assert msg.startswith(SOURCE + ": "), msg
-    return msg
+    return scenario_error(d, SOURCE)
 
 
 # --------------------------------------------------------------------------------------

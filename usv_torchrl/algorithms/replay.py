@@ -49,7 +49,7 @@ def n_step_transitions(batch: TensorDictBase, gamma: float, n_steps: int) -> Ten
         return batch
     done_keys = [("next", k) for k in ("done", "terminated", "truncated") if ("next", k) in batch.keys(True)]
     out = MultiStep(gamma=float(gamma), n_steps=int(n_steps))(batch)
-    last = torch.arange(batch.shape[-1]).expand(batch.shape) + out.get(STEPS_KEY) - 1
+    last = torch.arange(batch.shape[-1], device=batch.device).expand(batch.shape) + out.get(STEPS_KEY) - 1
     for key in done_keys:
         flag = batch.get(key)
         out.set(key, flag.gather(-2, last.unsqueeze(-1).expand_as(flag)) if flag.ndim > last.ndim

@@ -463,6 +463,14 @@ class _Parser:
 
     # -- obstacles ----------------------------------------------------------------------
 
+    def items(self, raw: Any, field: str) -> list | tuple:
+        """An optional list field: ``[]`` when absent (``None``); anything but a list fails."""
+        if raw is None:
+            return []
+        if not isinstance(raw, (list, tuple)):
+            self.fail(field, f"must be a list, got {type(raw).__name__}")
+        return raw
+
     def obstacle(self, item: Any, field: str) -> Obstacle:
         if not isinstance(item, Mapping):
             self.fail(
@@ -571,9 +579,7 @@ class _Parser:
         if not body:
             self.fail(field, "must give uniform and/or vortices (leave current out for still water)")
         uniform = self.point(body["uniform"], f"{field}.uniform") if "uniform" in body else (0.0, 0.0)
-        raw = body.get("vortices", [])
-        if not isinstance(raw, (list, tuple)):
-            self.fail(f"{field}.vortices", f"must be a list, got {type(raw).__name__}")
+        raw = self.items(body.get("vortices"), f"{field}.vortices")
         vortices = []
         for i, v in enumerate(raw):
             where = f"{field}.vortices[{i}]"
@@ -733,17 +739,8 @@ class Scenario:
         goal_radius = p.positive(d["goal_radius"], "goal_radius") if "goal_radius" in d else 0.5
         safety = p.non_negative(d["safety_radius"], "safety_radius") if "safety_radius" in d else 0.0
 
-        raw_obstacles = d.get("obstacles")
-        if raw_obstacles is None:
-            raw_obstacles = []
-        if not isinstance(raw_obstacles, (list, tuple)):
-            p.fail("obstacles", f"must be a list, got {type(raw_obstacles).__name__}")
+        raw_obstacles, raw_vessels = p.items(d.get("obstacles"), "obstacles"), p.items(d.get("vessels"), "vessels")
         obstacles = tuple(p.obstacle(o, f"obstacles[{i}]") for i, o in enumerate(raw_obstacles))
-        raw_vessels = d.get("vessels")
-        if raw_vessels is None:
-            raw_vessels = []
-        if not isinstance(raw_vessels, (list, tuple)):
-            p.fail("vessels", f"must be a list, got {type(raw_vessels).__name__}")
         vessels = tuple(p.vessel(v, f"vessels[{i}]") for i, v in enumerate(raw_vessels))
         current = p.current(d["current"], "current") if d.get("current") is not None else None
 
