@@ -99,14 +99,25 @@ class TrainConfig:
 
 @dataclass
 class SuiteConfig:
-    """``evaluate suite.n_maps=N``: N generated held-out maps (``random_scenarios`` arguments)."""
+    """``evaluate suite=<name>``: a held-out suite, ``conf/suite/<name>.yaml`` (``docs/metrics.md``).
 
+    Either shipped scenario files (``files``: a folder relative to ``usv_torchrl.resources.conf_dir()``,
+    ``suites/<name>``) or ``n_maps`` generated maps (``generator``: ``obstacles``, the maps of
+    ``random_scenarios``; ``traffic``, the same with ``random_traffic``'s vessels; ``currents``, with
+    ``random_current``'s vortices). The default, ``generated``, is off until ``suite.n_maps=N``.
+    """
+
+    name: str = "generated"
+    files: Optional[str] = None  # a shipped suite's scenario folder (then generator: null, n_maps: 0)
+    generator: Optional[str] = "obstacles"  # obstacles | traffic | currents
     n_maps: int = 0  # 0: off
-    seed: int = 2026  # maps are named heldout_<seed>_<i>
+    seed: int = 2026  # maps are named <prefix>_<seed>_<i> (heldout, traffic, currents)
     size: list[float] = field(default_factory=lambda: [20.0, 20.0])
     n_obstacles: list[int] = field(default_factory=lambda: [20, 40])  # inclusive [lo, hi] per map
     kinds: list[str] = field(default_factory=lambda: ["circle", "rect", "triangle"])
     radius_range: list[float] = field(default_factory=lambda: [0.4, 1.5])
+    traffic: Optional[dict[str, Any]] = None  # generator=traffic: random_traffic's keyword arguments
+    current: Optional[dict[str, Any]] = None  # generator=currents: random_current's keyword arguments
 
 
 @dataclass

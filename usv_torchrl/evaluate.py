@@ -16,10 +16,23 @@ Held-out suite (one boat per map, start -> goal, all maps in one batched env; se
     python -m usv_torchrl.evaluate checkpoint=path_follower suite.n_maps=200   # shortest path + pure pursuit
     python -m usv_torchrl.evaluate checkpoint=shortest_path scenario_dir=maps/   # the lower bound
 
-writes ``suite/per_map.json``, ``suite/aggregate.json`` and ``suite/contact_sheet.png`` and prints
-the aggregate JSON as the last line of stdout. ``checkpoint`` is a training checkpoint (or its
-run directory), an exported actor file (``EXPORTED_ACTOR_FORMAT``), or ``apf`` / ``apf_route`` /
-``path_follower`` / ``shortest_path``; these need maps (``scenario_file`` alone makes a one-map suite).
+Named suites are the config group ``conf/suite/<name>.yaml`` (``suite=<name>``; the default,
+``generated``, is the generated static maps above, off until ``suite.n_maps`` > 0):
+
+    python -m usv_torchrl.evaluate checkpoint=RUN suite=imazu      # the 22 Imazu encounter cases (shipped files)
+    python -m usv_torchrl.evaluate checkpoint=RUN suite=traffic    # 200 maps with 2-8 vessels (seed 2027)
+    python -m usv_torchrl.evaluate checkpoint=RUN suite=currents   # 100 maps with vortex currents (seed 2028)
+    python -m usv_torchrl.evaluate checkpoint=RUN suite=traffic suite.n_maps=20   # the first 20 of them
+
+A shipped suite is ``conf/suite/<name>.yaml`` with ``name: <name>`` and ``files: suites/<name>``
+(a folder of ``usv_torchrl.resources.conf_dir()``); a generated one names its ``generator``
+(``obstacles``, ``traffic``, ``currents``) and seed. Each writes ``suite/per_map.json``,
+``suite/aggregate.json`` and ``suite/contact_sheet.png`` (with the vessels' tracks over each
+episode) and prints the aggregate JSON as the last line of stdout; the aggregate always has the
+traffic keys (``near_miss_rate``, ``colregs_compliance_rate``, ...: None on maps without vessels).
+``checkpoint`` is a training checkpoint (or its run directory), an exported actor file
+(``EXPORTED_ACTOR_FORMAT``), or ``apf`` / ``apf_route`` / ``path_follower`` / ``shortest_path``;
+these need maps (``scenario_file`` alone makes a one-map suite).
 """
 
 from __future__ import annotations
@@ -42,12 +55,14 @@ from usv_torchrl.controllers.potential_field import ROUTE_GUIDED_GAINS, Potentia
 from usv_torchrl.errors import CheckpointError, ConfigError
 from usv_torchrl.evaluation.greedy import greedy_evaluation
 from usv_torchrl.evaluation.suite import (
-    generated_suite,
+    TRAFFIC_AGGREGATE_KEYS,
     load_scenario_dir,
     make_suite_env,
     reference_suite,
     suite_evaluation,
+    suite_maps,
 )
+from usv_torchrl.resources import conf_dir
 from usv_torchrl.scenario import Scenario
 from usv_torchrl.training.checkpoint import load_checkpoint, resolve_checkpoint, trusting_checkpoints
 from usv_torchrl.training.factories import CONF_DIR, load_config
@@ -115,7 +130,7 @@ def evaluate_checkpoint(
     if scenario is None:
         if state.get("scenario") is None:  # an exported actor file may carry no map
             raise ConfigError(f"{checkpoint} holds no training scenario: give scenario_file=, "
-                              "scenario_dir= or suite.n_maps=")
+                              "scenario_dir=, suite=NAME or suite.n_maps=")
         scenario = Scenario.from_dict(state["scenario"], source=f"{checkpoint} (training scenario)")
     options = dict(state["env_options"])
     default_radius = state["config"].get("eval", {}).get("meet_radius", EvalConfig.meet_radius)
@@ -144,35 +159,50 @@ def default_env_options(k_nearest: int | None = None) -> dict[str, Any]:
     return options
 
 
+def _as_mapping(suite: Any) -> dict[str, Any]:
+    if OmegaConf.is_config(suite):
+        return OmegaConf.to_container(suite, resolve=True)
+    if dataclasses.is_dataclass(suite):
+        return dataclasses.asdict(suite)
+    return dict(suite or {})
+
+
+def _suite_asked(suite: dict[str, Any]) -> str | None:
+    """How the command line asked for ``suite``: ``suite=<name>``, ``suite.n_maps=`` or None (off)."""
+    n_maps = int(suite.get("n_maps") or 0)
+    if n_maps < 0:
+        raise ValueError(f"suite.n_maps must be >= 0 (0: off), got {n_maps}")
+    name = suite.get("name") or "generated"
+    if name != "generated" or suite.get("files"):
+        return f"suite={name}"
+    return "suite.n_maps=" if n_maps else None
+
+
 def suite_scenarios(
     scenario_file: str | None = None,
     scenario_dir: str | None = None,
     suite: Any = None,
 ) -> list[Scenario] | None:
-    """The maps of a suite run: ``scenario_dir``'s files or ``suite.n_maps`` generated maps.
+    """The maps of a suite run: ``scenario_dir``'s files, or the ``suite`` config's maps.
 
-    ``None`` when neither is asked for (single-scenario mode). ``suite`` is a ``SuiteConfig``
-    (or mapping) with ``n_maps``, ``seed`` and the generator arguments. Asking for both, or
-    for a suite together with ``scenario_file``, is a ``ValueError``.
+    ``suite`` is a ``SuiteConfig`` (or mapping; ``conf/suite/<name>.yaml``): a named suite
+    (``suite=imazu|traffic|currents``) is always on, the default ``generated`` one when
+    ``n_maps > 0`` (:func:`usv_torchrl.evaluation.suite.suite_maps` reads both). ``None`` when
+    nothing is asked for (single-scenario mode). Asking for two sources, or for a suite together
+    with ``scenario_file``, is a ``ValueError``.
     """
-    if OmegaConf.is_config(suite):
-        suite = OmegaConf.to_container(suite, resolve=True)
-    elif dataclasses.is_dataclass(suite):
-        suite = dataclasses.asdict(suite)
-    n_maps = int((suite or {}).get("n_maps") or 0)
-    if n_maps < 0:
-        raise ValueError(f"suite.n_maps must be >= 0 (0: off), got {n_maps}")
-    asked = [name for name, on in (("scenario_dir=", bool(scenario_dir)), ("suite.n_maps=", n_maps > 0)) if on]
+    suite = _as_mapping(suite)
+    on = _suite_asked(suite)
+    asked = [label for label, wanted in (("scenario_dir=", bool(scenario_dir)), (on, bool(on))) if wanted]
     if len(asked) > 1:
-        raise ValueError("give either scenario_dir= or suite.n_maps=, not both")
+        raise ValueError(f"give either scenario_dir= or {on}, not both")
     if asked and scenario_file:
         raise ValueError(f"scenario_file= evaluates one map and cannot be combined with {asked[0]} "
                          "(a suite); drop one of them")
     if scenario_dir:
         return load_scenario_dir(scenario_dir)
-    if n_maps:
-        kw = {k: suite[k] for k in ("size", "n_obstacles", "kinds", "radius_range") if k in suite}
-        return generated_suite(n_maps, int(suite.get("seed", 2026)), **kw)
+    if on:
+        return suite_maps(suite)
     return None
 
 
@@ -236,9 +266,15 @@ def evaluate_suite(
         if k_nearest is not None:
             raise ValueError("k_nearest= only applies to checkpoint=apf")
         result = reference_suite(scenarios)
+        dt = None
     else:
         policy, env, policy_name = _suite_policy(name, scenarios, max_steps, device, k_nearest)
         result = suite_evaluation(policy, scenarios, {}, device=device, policy_name=policy_name, env=env)
+        dt = env.limits.dt
+    # Every suite's aggregate has the traffic keys (None where the maps have no vessels, and for
+    # shortest_path, which simulates nobody), so suites compare key by key.
+    for key in TRAFFIC_AGGREGATE_KEYS:
+        result.aggregate.setdefault(key, None)
     result.aggregate.update(checkpoint=name, source=source)
     if out_dir is not None:
         from usv_torchrl.plotting import plot_contact_sheet  # lazy: matplotlib
@@ -247,8 +283,10 @@ def evaluate_suite(
         out.mkdir(parents=True, exist_ok=True)
         per_map_file, aggregate_file, sheet_file = (out / f for f in SUITE_FILES)
         title = f"{result.aggregate['policy']} on {len(scenarios)} maps"
+        # the vessels' tracks over each boat's episode (the reference is not simulated: 30 s tracks)
+        seconds = None if name == "shortest_path" else [m["steps"] * dt for m in result.per_map]
         plot_contact_sheet(scenarios, result.trajectories, result.outcomes, sheet_file, title=title,
-                           labels=_suite_labels(result))
+                           labels=_suite_labels(result), vessel_seconds=seconds)
         result.aggregate["files"] = {"per_map": str(per_map_file), "aggregate": str(aggregate_file),
                                      "contact_sheet": str(sheet_file)}
         per_map_file.write_text(json.dumps(result.per_map, indent=2))
@@ -259,10 +297,16 @@ def evaluate_suite(
 def _suite_source(cfg) -> str:
     if cfg.scenario_dir:
         return f"scenario_dir={cfg.scenario_dir}"
-    if cfg.suite.n_maps:
-        s = cfg.suite
-        return (f"generated: n_maps={s.n_maps} seed={s.seed} size={list(s.size)} "
-                f"n_obstacles={list(s.n_obstacles)} kinds={list(s.kinds)} radius_range={list(s.radius_range)}")
+    s = cfg.suite
+    if s.files:
+        return f"suite={s.name}: the files of {conf_dir() / s.files}"
+    if s.n_maps:
+        extra = {"traffic": s.traffic, "currents": s.current}.get(s.generator)
+        extra = f" {'traffic' if s.generator == 'traffic' else 'current'}={OmegaConf.to_container(extra)}" \
+            if extra is not None else ""
+        return (f"suite={s.name}: generated {s.generator} n_maps={s.n_maps} seed={s.seed} size={list(s.size)} "
+                f"n_obstacles={list(s.n_obstacles)} kinds={list(s.kinds)} radius_range={list(s.radius_range)}"
+                + extra)
     return f"scenario_file={cfg.scenario_file}"
 
 
@@ -288,7 +332,7 @@ def _hydra_main(cfg: DictConfig) -> None:
             if scenarios is None and cfg.checkpoint in BUILTIN_POLICIES:
                 if not cfg.scenario_file:
                     raise ValueError(f"checkpoint={cfg.checkpoint} has no training map: give scenario_dir=, "
-                                     "suite.n_maps= or scenario_file=")
+                                     "suite=NAME, suite.n_maps= or scenario_file=")
                 scenarios = [Scenario.from_yaml(cfg.scenario_file)]
         except (ValueError, FileNotFoundError) as err:
             # Only option checks and map loading run above: their errors are the user's.

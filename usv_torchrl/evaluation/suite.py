@@ -8,11 +8,17 @@ shortest path. Definitions of every key: ``docs/metrics.md`` (section "Evaluatio
     scenarios = generated_suite(200, seed=2026)            # or load_scenario_dir("maps/")
     result = suite_evaluation(actor, scenarios, env_options, policy_name="improved_ddpg")
     result.aggregate["success_rate"], result.per_map[0]["path_ratio"]
+
+Named suites (``conf/suite/<name>.yaml``, the ``suite`` node of ``evaluate``): :func:`suite_maps`
+reads one, shipped scenario files (``files``, e.g. the Imazu cases) or maps generated from a fixed
+seed (``generator``: ``obstacles``, ``traffic`` or ``currents``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import inspect
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
@@ -26,8 +32,11 @@ from usv_torchrl.evaluation.encounters import episode_encounters
 from usv_torchrl.evaluation.greedy import clearance_function
 from usv_torchrl.evaluation.paths import json_float, path_clearance, segment_lengths
 from usv_torchrl.planning.shortest_path import shortest_path
+from usv_torchrl.resources import conf_dir
 from usv_torchrl.scenario import NoPathError, Scenario
+from usv_torchrl.scenario.currents import random_current
 from usv_torchrl.scenario.generator import random_scenarios
+from usv_torchrl.scenario.traffic import random_traffic
 
 __all__ = [
     "OUTCOMES",
@@ -43,8 +52,13 @@ __all__ = [
     "aggregate_metrics",
     "traffic_aggregate",
     "generated_suite",
+    "traffic_suite",
+    "current_suite",
+    "suite_maps",
+    "SUITE_GENERATORS",
     "first_done_step",
     "load_scenario_dir",
+    "still_water",
 ]
 
 #: values of a per-map ``outcome``
@@ -98,6 +112,92 @@ def generated_suite(n_maps: int, seed: int, **generator_kwargs) -> list[Scenario
         raise ValueError(f"n_maps must be >= 1, got {n_maps}")
     generator_kwargs.pop("name", None)  # the names identify the suite: always heldout_<seed>_<i>
     return random_scenarios(int(n_maps), int(seed), name=f"heldout_{seed}", **generator_kwargs)
+
+
+#: ``suite.generator`` values: what a generated suite's maps carry besides static obstacles
+SUITE_GENERATORS = ("obstacles", "traffic", "currents")
+#: ``suite`` keys that are ``random_scenarios`` arguments (the static part of every generated map)
+_MAP_KEYS = ("size", "n_obstacles", "kinds", "radius_range")
+# Tags of the per-map seeds ([seed, map number, tag]): a map's vessels and its current are drawn
+# from streams apart from its obstacles' (and from each other's).
+_TRAFFIC_SEED_TAG = 13
+_CURRENT_SEED_TAG = 17
+
+
+def _route(scenario: Scenario) -> np.ndarray:
+    """The map's shortest path: the boat's nominal track, on which its traffic and currents are laid."""
+    return shortest_path(still_water(scenario))[1]
+
+
+def _named_maps(n_maps: int, seed: int, prefix: str, map_kwargs: dict) -> list[Scenario]:
+    if n_maps < 1:
+        raise ValueError(f"n_maps must be >= 1, got {n_maps}")
+    map_kwargs = {k: v for k, v in map_kwargs.items() if k != "name"}
+    return random_scenarios(int(n_maps), int(seed), name=f"{prefix}_{seed}", **map_kwargs)
+
+
+def traffic_suite(n_maps: int, seed: int, traffic: Mapping[str, Any] | None = None, **map_kwargs) -> list[Scenario]:
+    """``n_maps`` generated maps named ``traffic_<seed>_<i>``, each with ``random_traffic`` vessels
+    (keyword arguments ``traffic``) on collision courses with its shortest path."""
+    maps = _named_maps(n_maps, seed, "traffic", map_kwargs)
+    return [random_traffic(s, [int(seed), i, _TRAFFIC_SEED_TAG], track=_route(s), **(traffic or {}))
+            for i, s in enumerate(maps)]
+
+
+def current_suite(n_maps: int, seed: int, current: Mapping[str, Any] | None = None, **map_kwargs) -> list[Scenario]:
+    """``n_maps`` generated maps named ``currents_<seed>_<i>``, each with a ``random_current``
+    (keyword arguments ``current``) whose vortices sit on its shortest path."""
+    maps = _named_maps(n_maps, seed, "currents", map_kwargs)
+    return [random_current(s, [int(seed), i, _CURRENT_SEED_TAG], track=_route(s), **(current or {}))
+            for i, s in enumerate(maps)]
+
+
+def _generator_kwargs(value: Any, key: str, function) -> dict[str, Any]:
+    """``suite.<key>``: a mapping of ``function``'s keyword arguments (the suite sets seed and track)."""
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise ValueError(f"suite.{key} must be a mapping of {function.__name__} arguments, got {value!r}")
+    allowed = [n for n in inspect.signature(function).parameters if n not in ("scenario", "seed", "track")]
+    unknown = sorted(set(value) - set(allowed))
+    if unknown:
+        raise ValueError(f"suite.{key}.{unknown[0]}: unknown key ({function.__name__} takes {', '.join(allowed)})")
+    return dict(value)
+
+
+def suite_maps(suite: Mapping[str, Any]) -> list[Scenario]:
+    """The maps of a suite config (``SuiteConfig`` as a mapping; ``conf/suite/<name>.yaml``).
+
+    ``files``: every scenario file of ``conf_dir() / files`` (:func:`load_scenario_dir`);
+    ``generator``: ``n_maps`` maps from ``seed`` (:func:`generated_suite`, :func:`traffic_suite`,
+    :func:`current_suite`). A ``ValueError`` names the ``suite.<key>`` at fault.
+    """
+    name = suite.get("name") or "generated"
+    files, generator = suite.get("files"), suite.get("generator")
+    n_maps = int(suite.get("n_maps") or 0)
+    if bool(files) == bool(generator):
+        raise ValueError(f"suite {name}: give suite.files (shipped scenario files) or suite.generator "
+                         f"(generated maps), {'not both' if files else 'one of them'}")
+    for key, needs in (("traffic", "traffic"), ("current", "currents")):
+        if suite.get(key) is not None and generator != needs:
+            raise ValueError(f"suite.{key} only applies to suite.generator={needs} (suite {name} has "
+                             f"{'files' if files else f'generator={generator}'})")
+    if files:
+        if n_maps:
+            raise ValueError(f"suite.n_maps= only applies to generated suites: suite {name} is the files of "
+                             f"{conf_dir() / files}")
+        return load_scenario_dir(conf_dir() / files)
+    if generator not in SUITE_GENERATORS:
+        raise ValueError(f"suite.generator must be one of {', '.join(SUITE_GENERATORS)}, got {generator!r}")
+    if n_maps < 1:
+        raise ValueError(f"suite {name}: suite.n_maps must be >= 1, got {n_maps}")
+    seed = int(suite.get("seed", 2026))
+    kw = {k: suite[k] for k in _MAP_KEYS if suite.get(k) is not None}
+    if generator == "traffic":
+        return traffic_suite(n_maps, seed, _generator_kwargs(suite.get("traffic"), "traffic", random_traffic), **kw)
+    if generator == "currents":
+        return current_suite(n_maps, seed, _generator_kwargs(suite.get("current"), "current", random_current), **kw)
+    return generated_suite(n_maps, seed, **kw)
 
 
 def load_scenario_dir(path: str | Path) -> list[Scenario]:
@@ -182,9 +282,17 @@ def _first_episode(td) -> dict[str, np.ndarray]:
     }
 
 
+def still_water(scenario: Scenario) -> Scenario:
+    """``scenario`` without vessels and current: what the reference planner reads, so that its cache
+    serves a map with and without traffic alike."""
+    if not scenario.vessels and scenario.current is None:
+        return scenario
+    return dataclasses.replace(scenario, vessels=(), current=None)
+
+
 def _reference(scenario: Scenario) -> tuple[float | None, np.ndarray | None]:
     try:
-        length, points = shortest_path(scenario)
+        length, points = shortest_path(still_water(scenario))
     except NoPathError:
         return None, None
     return float(length), points

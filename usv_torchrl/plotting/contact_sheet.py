@@ -6,6 +6,7 @@ the other figures. Sized for a few hundred maps: one small panel per map, no axi
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 from typing import Sequence
@@ -17,7 +18,7 @@ from matplotlib.lines import Line2D
 
 from usv_torchrl.planning.shortest_path import shortest_path
 from usv_torchrl.scenario.free_water import NoPathError
-from usv_torchrl.scenario.render import draw_scenario
+from usv_torchrl.scenario.render import TRACK_SECONDS, draw_scenario
 
 __all__ = ["OUTCOME_COLORS", "plot_contact_sheet"]
 
@@ -50,13 +51,16 @@ def plot_contact_sheet(
     title: str | None = None,
     labels: Sequence[str] | None = None,
     dpi: int = 100,
+    vessel_seconds: Sequence[float] | None = None,
 ) -> Path:
     """Write a PNG grid of ``scenarios``, each with its trajectory coloured by outcome.
 
     ``trajectories[i]`` is ``[P, 2]`` (start first) and ``outcomes[i]`` one of ``success``
     (green), ``collision`` (red), ``timeout`` (orange); the reference shortest path is drawn thin
     dashed grey. Each panel is titled ``labels[i]`` (default: the scenario name); the suptitle
-    carries ``title`` and the success rate. Returns the PNG path.
+    carries ``title`` and the success rate. The vessels of map ``i`` are drawn with their tracks
+    over ``vessel_seconds[i]`` (the episode's duration; default ``render.TRACK_SECONDS``). Returns
+    the PNG path.
     """
     scenarios = list(scenarios)
     n = len(scenarios)
@@ -68,6 +72,10 @@ def plot_contact_sheet(
         labels = [s.name or f"map_{i}" for i, s in enumerate(scenarios)]
     elif len(labels) != n:
         raise ValueError(f"{n} scenarios but {len(labels)} labels")
+    if vessel_seconds is None:
+        vessel_seconds = [TRACK_SECONDS] * n
+    elif len(vessel_seconds) != n:
+        raise ValueError(f"{n} scenarios but {len(vessel_seconds)} vessel_seconds")
     bad = sorted({o for o in outcomes if o not in OUTCOME_COLORS})
     if bad:
         raise ValueError(f"unknown outcomes {bad} (expected {sorted(OUTCOME_COLORS)})")
@@ -85,11 +93,13 @@ def plot_contact_sheet(
                         wspace=0.06, hspace=0.22)
     axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False).ravel())
     marker_scale = 0.35
-    for ax, s, traj, outcome, label in zip(axes, scenarios, trajectories, outcomes, labels):
-        draw_scenario(ax, s, show_reference=False)
+    for ax, s, traj, outcome, label, seconds in zip(axes, scenarios, trajectories, outcomes, labels,
+                                                     vessel_seconds):
+        draw_scenario(ax, s, show_reference=False, vessel_seconds=float(seconds))
         _shrink_markers(ax, marker_scale)
         try:
-            _, ref = shortest_path(s)  # cached: the suite has just computed it
+            # cached: the suite has just computed it, in still water (the reference ignores traffic)
+            _, ref = shortest_path(dataclasses.replace(s, vessels=(), current=None))
         except NoPathError:
             ref = None
         if ref is not None:

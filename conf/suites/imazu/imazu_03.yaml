@@ -1,0 +1,14 @@
+# Imazu (1987) encounter case 3, as set up in TUD_RL (github.com/MarWaltz/TUD_RL,
+# tud_rl/envs/_envs/Imazu.py; Sawada et al. 2021, JMST). Written by scripts/make_imazu.py.
+# Target courses there (deg, clockwise from north, own ship 0): TS1 0; TS1 at 0.6 x speed (overtaken).
+# Scaled: own ship east (+x) at 1 m/s, every ship at the meeting point [18.0, 18.0] after 15 s.
+# The own ship's role at t = 0 (usv_torchrl/envs/colregs.py): TS1 overtaking.
+name: imazu_03
+size: [41.0, 36.0]
+start: [3.0, 18.0]
+goal: [38.0, 18.0]
+goal_radius: 0.5
+safety_radius: 0.0
+obstacles: []
+vessels:
+- {start: [9.0, 18.0], heading_deg: 0.0, speed: 0.6, radius: 0.5, behaviour: constant}

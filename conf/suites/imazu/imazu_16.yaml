@@ -1,0 +1,16 @@
+# Imazu (1987) encounter case 16, as set up in TUD_RL (github.com/MarWaltz/TUD_RL,
+# tud_rl/envs/_envs/Imazu.py; Sawada et al. 2021, JMST). Written by scripts/make_imazu.py.
+# Target courses there (deg, clockwise from north, own ship 0): TS1 45, TS2 90, TS3 -90.
+# Scaled: own ship east (+x) at 1 m/s, every ship at the meeting point [18.0, 18.0] after 15 s.
+# The own ship's role at t = 0 (usv_torchrl/envs/colregs.py): TS1 crossing_stand_on, TS2 crossing_stand_on, TS3 crossing_give_way.
+name: imazu_16
+size: [41.0, 36.0]
+start: [3.0, 18.0]
+goal: [38.0, 18.0]
+goal_radius: 0.5
+safety_radius: 0.0
+obstacles: []
+vessels:
+- {start: [7.393, 28.607], heading_deg: -45.0, speed: 1.0, radius: 0.5, behaviour: constant}
+- {start: [18.0, 33.0], heading_deg: -90.0, speed: 1.0, radius: 0.5, behaviour: constant}
+- {start: [18.0, 3.0], heading_deg: 90.0, speed: 1.0, radius: 0.5, behaviour: constant}
