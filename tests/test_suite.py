@@ -337,3 +337,142 @@ def test_first_done_step_is_the_end_of_each_boats_first_episode():
     done = torch.tensor([[0, 1, 0, 1], [0, 0, 0, 0], [1, 0, 0, 0]], dtype=torch.bool).unsqueeze(-1)
     td = TensorDict({"next": TensorDict({"done": done}, [3, 4])}, [3, 4])
     assert first_done_step(td).tolist() == [1, 3, 0]  # never done: the last step
+
+
+# ------------------------------------------------------------------ named suites
+
+
+def _evaluate_config(*overrides: str):
+    from hydra import compose, initialize_config_dir
+
+    from usv_torchrl.config import register_configs
+
+    register_configs()
+    with initialize_config_dir(str(ROOT / "conf"), version_base="1.3"):
+        return compose("evaluate", overrides=[*overrides, "checkpoint=apf"])
+
+
+def test_the_default_suite_is_todays_generated_maps():
+    cfg = _evaluate_config()
+    assert OmegaConf.to_container(cfg.suite) == {
+        "name": "generated", "files": None, "generator": "obstacles", "n_maps": 0, "seed": 2026,
+        "size": [20.0, 20.0], "n_obstacles": [20, 40], "kinds": ["circle", "rect", "triangle"],
+        "radius_range": [0.4, 1.5], "traffic": None, "current": None,
+    }
+    assert suite_scenarios(suite=cfg.suite) is None  # off until suite.n_maps > 0
+    on = _evaluate_config("suite.n_maps=2", "suite.seed=3", "suite.n_obstacles=[2,3]")
+    assert suite_scenarios(suite=on.suite) == generated_suite(2, seed=3, n_obstacles=(2, 3))
+
+
+def test_every_suite_file_names_itself_and_shipped_ones_follow_the_contract():
+    from usv_torchrl.resources import conf_dir
+
+    names = sorted(p.stem for p in (conf_dir() / "suite").glob("*.yaml"))
+    assert names == ["currents", "generated", "imazu", "traffic"]
+    for name in names:
+        text = (conf_dir() / "suite" / f"{name}.yaml").read_text()
+        assert text.startswith("# @package suite\n")
+        suite = _evaluate_config(f"suite={name}").suite
+        assert suite.name == name
+        if suite.files is not None:
+            assert suite.files == f"suites/{name}" and suite.generator is None
+            assert sorted((conf_dir() / suite.files).glob("*.yaml"))
+
+
+def test_named_suites_load_their_maps():
+    imazu = suite_scenarios(suite=_evaluate_config("suite=imazu").suite)
+    assert [s.name for s in imazu] == [f"imazu_{n:02d}" for n in range(1, 23)]
+    traffic = suite_scenarios(suite=_evaluate_config("suite=traffic", "suite.n_maps=3").suite)
+    assert [s.name for s in traffic] == ["traffic_2027_0", "traffic_2027_1", "traffic_2027_2"]
+    assert all(2 <= len(s.vessels) <= 8 and 10 <= s.n_obstacles <= 20 and s.current is None for s in traffic)
+    currents = suite_scenarios(suite=_evaluate_config("suite=currents", "suite.n_maps=3").suite)
+    assert [s.name for s in currents] == ["currents_2028_0", "currents_2028_1", "currents_2028_2"]
+    assert all(s.vessels == () and 1 <= len(s.current.vortices) <= 3 for s in currents)
+    assert all(0.2 - 0.01 <= s.current.max_speed_bound <= 0.6 for s in currents)
+
+
+def test_traffic_and_current_suites_are_laid_on_each_maps_shortest_path():
+    from usv_torchrl.evaluation.suite import current_suite, still_water, traffic_suite
+    from usv_torchrl.scenario import random_traffic
+    from usv_torchrl.scenario.currents import random_current
+
+    traffic = traffic_suite(2, 5, {"n_vessels": [2, 3]}, n_obstacles=(3, 5))
+    assert traffic == traffic_suite(2, 5, {"n_vessels": [2, 3]}, n_obstacles=(3, 5))
+    plain = [still_water(s) for s in traffic]
+    assert [s.name for s in plain] == ["traffic_5_0", "traffic_5_1"] and all(s.n_obstacles >= 3 for s in plain)
+    for i, (s, p) in enumerate(zip(traffic, plain)):
+        assert s == random_traffic(p, [5, i, 13], n_vessels=[2, 3], track=shortest_path(p)[1])
+    currents = current_suite(2, 5, {"n_vortices": 1}, n_obstacles=(3, 5))
+    for i, s in enumerate(currents):
+        p = still_water(s)
+        assert s == random_current(p, [5, i, 17], n_vortices=1, track=shortest_path(p)[1])
+
+
+@pytest.mark.parametrize("suite, message", [
+    ({"name": "imazu", "files": "suites/imazu", "generator": None, "n_maps": 5},
+     "suite.n_maps= only applies to generated suites: suite imazu is the files of "),
+    ({"name": "mine", "files": "suites/imazu", "generator": "traffic"},
+     "suite mine: give suite.files (shipped scenario files) or suite.generator (generated maps), not both"),
+    ({"name": "mine", "files": None, "generator": None},
+     "suite mine: give suite.files (shipped scenario files) or suite.generator (generated maps), one of them"),
+    ({"name": "mine", "generator": "waves", "n_maps": 2}, "suite.generator must be one of obstacles, traffic, "
+                                                         "currents, got 'waves'"),
+    ({"name": "mine", "generator": "obstacles", "n_maps": 2, "traffic": {"n_vessels": 2}},
+     "suite.traffic only applies to suite.generator=traffic (suite mine has generator=obstacles)"),
+    ({"name": "mine", "generator": "traffic", "n_maps": 2, "traffic": {"n_vesels": 2}},
+     "suite.traffic.n_vesels: unknown key (random_traffic takes n_vessels, encounters, speed_range, "
+     "radius_range, boat_speed, meet_fraction)"),
+    ({"name": "mine", "generator": "currents", "n_maps": 2, "current": [1]},
+     "suite.current must be a mapping of random_current arguments, got [1]"),
+    ({"name": "mine", "generator": "currents", "n_maps": 1, "current": {"speed_range": [0.2, 0.9]}},
+     "speed_range reaches 0.9 m/s, beyond 0.6 x boat_speed 1"),
+    ({"name": "mine", "generator": "traffic", "n_maps": 0}, "suite mine: suite.n_maps must be >= 1, got 0"),
+])
+def test_bad_suite_configs_name_the_key(suite, message):
+    with pytest.raises(ValueError) as info:
+        suite_scenarios(suite=suite)
+    assert str(info.value).startswith(message), str(info.value)
+
+
+def test_a_named_suite_conflicts_with_other_map_sources(maps_dir):
+    with pytest.raises(ValueError, match="^give either scenario_dir= or suite=imazu, not both$"):
+        suite_scenarios(scenario_dir=str(maps_dir), suite={"name": "imazu", "files": "suites/imazu"})
+    with pytest.raises(ValueError, match="^scenario_file= evaluates one map and cannot be combined with suite=traffic"):
+        suite_scenarios(scenario_file="x.yaml", suite={"name": "traffic", "generator": "traffic", "n_maps": 2})
+
+
+def test_every_suite_aggregate_has_the_traffic_keys():
+    agg = evaluate_suite("shortest_path", [EMPTY]).aggregate
+    assert {k: agg[k] for k in ("vessel_collision_rate", "encounters", "colregs_compliance_rate",
+                                "near_miss_rate")} == dict.fromkeys(("vessel_collision_rate", "encounters",
+                                                                     "colregs_compliance_rate", "near_miss_rate"))
+
+
+def test_contact_sheet_draws_each_maps_vessel_tracks_for_its_episode(tmp_path, monkeypatch):
+    from usv_torchrl.plotting import contact_sheet
+    from usv_torchrl.scenario import Vessel
+
+    lane = Scenario(size=(20, 20), start=(2, 10), goal=(18, 10), vessels=(Vessel((2, 2), 0.0, 0.5, 0.5),),
+                    name="lane").validate()
+    with pytest.raises(ValueError, match="1 scenarios but 2 vessel_seconds"):
+        plot_contact_sheet([lane], [np.array([[2.0, 10.0]])], ["timeout"], tmp_path / "x.png", vessel_seconds=[1, 2])
+    drawn, real = [], contact_sheet.draw_scenario
+    monkeypatch.setattr(contact_sheet, "draw_scenario",
+                        lambda ax, s, **kw: drawn.append(kw["vessel_seconds"]) or real(ax, s, **kw))
+    result = evaluate_suite("apf_route", [lane, lane], out_dir=tmp_path, max_steps=7)
+    assert [m["steps"] for m in result.per_map] == [7, 7] and drawn == [7.0, 7.0]  # dt 1 s
+
+
+@pytest.mark.e2e
+def test_cli_named_suite_end_to_end_and_an_unknown_name(tmp_path):
+    proc = _cli("checkpoint=shortest_path", "suite=imazu", f"out_dir={tmp_path}")
+    assert proc.returncode == 0, proc.stderr
+    agg = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert {"maps", "success_rate", "collision_rate", "near_miss_rate", "colregs_compliance_rate",
+            "median_path_ratio"} <= set(agg)
+    assert agg["maps"] == 22 and agg["success_rate"] == 1.0 and agg["source"].startswith("suite=imazu: the files of")
+    assert (tmp_path / "suite" / "contact_sheet.png").stat().st_size > 1000
+    proc = _cli("checkpoint=shortest_path", "suite=nope", f"out_dir={tmp_path}")
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr == ("usv_torchrl.evaluate: error: In 'evaluate': Could not find 'suite/nope' Available "
+                           "options in 'suite': currents generated imazu traffic\n")

@@ -173,7 +173,9 @@ def suite_maps(suite: Mapping[str, Any]) -> list[Scenario]:
     :func:`current_suite`). A ``ValueError`` names the ``suite.<key>`` at fault.
     """
     name = suite.get("name") or "generated"
-    files, generator = suite.get("files"), suite.get("generator")
+    files = suite.get("files")
+    # a mapping that leaves the key out means what SuiteConfig's default means
+    generator = suite.get("generator", None if files else "obstacles")
     n_maps = int(suite.get("n_maps") or 0)
     if bool(files) == bool(generator):
         raise ValueError(f"suite {name}: give suite.files (shipped scenario files) or suite.generator "
