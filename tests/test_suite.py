@@ -476,3 +476,16 @@ def test_cli_named_suite_end_to_end_and_an_unknown_name(tmp_path):
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr == ("usv_torchrl.evaluate: error: In 'evaluate': Could not find 'suite/nope' Available "
                            "options in 'suite': currents generated imazu traffic\n")
+
+
+def test_the_aggregate_source_names_the_suite():
+    from usv_torchrl.evaluate import _suite_source
+
+    assert _suite_source(_evaluate_config("suite.n_maps=200")) == (
+        "generated: n_maps=200 seed=2026 size=[20.0, 20.0] n_obstacles=[20, 40] kinds=['circle', 'rect', "
+        "'triangle'] radius_range=[0.4, 1.5]")  # as before the suite group
+    assert _suite_source(_evaluate_config("suite=currents")) == (
+        "suite=currents: generated currents n_maps=100 seed=2028 size=[20.0, 20.0] n_obstacles=[10, 20] "
+        "kinds=['circle', 'rect', 'triangle'] radius_range=[0.4, 1.5] current={'n_vortices': [1, 3], "
+        "'speed_range': [0.2, 0.6]}")
+    assert _suite_source(_evaluate_config("suite=imazu")) == f"suite=imazu: the files of {ROOT / 'conf/suites/imazu'}"

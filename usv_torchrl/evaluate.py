@@ -304,9 +304,11 @@ def _suite_source(cfg) -> str:
         extra = {"traffic": s.traffic, "currents": s.current}.get(s.generator)
         extra = f" {'traffic' if s.generator == 'traffic' else 'current'}={OmegaConf.to_container(extra)}" \
             if extra is not None else ""
-        return (f"suite={s.name}: generated {s.generator} n_maps={s.n_maps} seed={s.seed} size={list(s.size)} "
-                f"n_obstacles={list(s.n_obstacles)} kinds={list(s.kinds)} radius_range={list(s.radius_range)}"
-                + extra)
+        maps = (f"n_maps={s.n_maps} seed={s.seed} size={list(s.size)} n_obstacles={list(s.n_obstacles)} "
+                f"kinds={list(s.kinds)} radius_range={list(s.radius_range)}")
+        if s.name == "generated" and s.generator == "obstacles":
+            return f"generated: {maps}"  # as before the suite group existed
+        return f"suite={s.name}: generated {s.generator} {maps}{extra}"
     return f"scenario_file={cfg.scenario_file}"
 
 
