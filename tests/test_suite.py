@@ -489,3 +489,10 @@ def test_the_aggregate_source_names_the_suite():
         "kinds=['circle', 'rect', 'triangle'] radius_range=[0.4, 1.5] current={'n_vortices': [1, 3], "
         "'speed_range': [0.2, 0.6]}")
     assert _suite_source(_evaluate_config("suite=imazu")) == f"suite=imazu: the files of {ROOT / 'conf/suites/imazu'}"
+
+
+@pytest.mark.e2e
+def test_the_currents_suite_defeats_the_route_following_field_on_a_fifth_of_its_maps():
+    # the suite's contract (issue 13): strong enough that checkpoint=apf_route fails on >= 20%
+    agg = evaluate_suite("apf_route", suite_scenarios(suite=_evaluate_config("suite=currents").suite)).aggregate
+    assert agg["maps"] == 100 and agg["success_rate"] <= 0.8
