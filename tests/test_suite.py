@@ -3,6 +3,7 @@ the contact sheet, the CLI, and loading exported actor files."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -496,3 +497,10 @@ def test_the_currents_suite_defeats_the_route_following_field_on_a_fifth_of_its_
     # the suite's contract (issue 13): strong enough that checkpoint=apf_route fails on >= 20%
     agg = evaluate_suite("apf_route", suite_scenarios(suite=_evaluate_config("suite=currents").suite)).aggregate
     assert agg["maps"] == 100 and agg["success_rate"] <= 0.8
+
+
+def test_a_shipped_suite_needs_only_its_name_and_files(maps_dir):
+    from usv_torchrl.config import SuiteConfig
+
+    minimal = dict(dataclasses.asdict(SuiteConfig()), name="mine", files=str(maps_dir))  # what suite=mine composes
+    assert [s.name for s in suite_scenarios(suite=minimal)] == ["heldout_11_0", "heldout_11_1", "heldout_11_2"]

@@ -104,12 +104,15 @@ class SuiteConfig:
     Either shipped scenario files (``files``: a folder relative to ``usv_torchrl.resources.conf_dir()``,
     ``suites/<name>``) or ``n_maps`` generated maps (``generator``: ``obstacles``, the maps of
     ``random_scenarios``; ``traffic``, the same with ``random_traffic``'s vessels; ``currents``, with
-    ``random_current``'s vortices). The default, ``generated``, is off until ``suite.n_maps=N``.
+    ``random_current``'s vortices). The default, ``conf/suite/generated.yaml`` (generator
+``obstacles``), is off until ``suite.n_maps=N``. A shipped suite's file needs only ``name`` and
+``files``.
     """
 
     name: str = "generated"
-    files: Optional[str] = None  # a shipped suite's scenario folder (then generator: null, n_maps: 0)
-    generator: Optional[str] = "obstacles"  # obstacles | traffic | currents
+    files: Optional[str] = None  # a shipped suite's scenario folder (files: suites/<name>)
+    # obstacles | traffic | currents; None here so that a shipped suite's file needs only name and files
+    generator: Optional[str] = None
     n_maps: int = 0  # 0: off
     seed: int = 2026  # maps are named <prefix>_<seed>_<i> (heldout, traffic, currents)
     size: list[float] = field(default_factory=lambda: [20.0, 20.0])
