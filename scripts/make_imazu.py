@@ -8,7 +8,8 @@ tud_rl/envs/_envs/Imazu.py, after Sawada et al. 2021, JMST): the own ship heads 
 every target ship keeps a constant course and speed, and all of them reach one meeting point at the
 same time TCPA (80 s there). Targets sail at the own ship's speed, except the one being overtaken
 (TS1 of cases 3, 7, 15, 17, 20, 22), which TUD_RL drives with a third of the thrust (tau_u 1 N
-instead of 3 N); on CyberShip II's surge damping that is about 0.6 x the speed, the factor used here.
+instead of 3 N); our estimate from CyberShip II's surge damping (Skjetne et al. 2004: 0.43 against
+0.69 m/s) is about 0.6 x the speed, the factor used here.
 
 Scaled to this boat (top speed 1 m/s, turning radius about 2.9 m at 20 deg/s): speed 1 m/s, the
 meeting ``TCPA`` = 15 s ahead (15 m, five turning radii), target hulls of radius 0.5 m, open water
