@@ -10,6 +10,7 @@ if [ -f "$stamp" ]; then exit 0; fi
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip >/dev/null
 # torch 2.14.1 + torchrl 0.15.0 is the pair whose C++ extension (prioritized replay) loads.
-.venv/bin/python -m pip install -q -e ".[dev]"
+# charts: the chart tests (tests/test_charts.py) and the real-waters suite's generator run in CI too.
+.venv/bin/python -m pip install -q -e ".[dev,charts]"
 rm -f .venv/.installed-*
 touch "$stamp"

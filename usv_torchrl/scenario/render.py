@@ -11,6 +11,7 @@ draws) it is a plotting module: it imports the planner, and only plotting and th
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import matplotlib.patches as mpatches
@@ -18,12 +19,13 @@ import numpy as np
 import shapely
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import FixedFormatter, FixedLocator, MaxNLocator
 
 from usv_torchrl.planning.shortest_path import shortest_path
 from usv_torchrl.scenario.free_water import NoPathError
 from usv_torchrl.scenario.schema import Circle, Polygon, Rect, Scenario
 
-__all__ = ["draw_scenario", "render_scenario"]
+__all__ = ["draw_scenario", "lonlat_ticks", "render_scenario"]
 
 WATER_COLOR = "#d6eaf8"
 OBSTACLE_COLOR = "#5d6d7e"
@@ -146,7 +148,53 @@ def draw_scenario(ax, scenario: Scenario, show_reference: bool = True, vessel_se
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
+    if scenario.map_source is not None:
+        lonlat_ticks(ax, scenario)
+        if scenario.map_source.licence:  # ODbL asks for the attribution wherever the data is shown
+            ax.text(0.995, 0.005, f"data: {scenario.map_source.licence}", transform=ax.transAxes, ha="right",
+                    va="bottom", fontsize=6, color="#283747", zorder=6)
     return reference
+
+
+def _hemisphere(value: float, positive: str, negative: str, step: float) -> str:
+    decimals = max(0, -math.floor(math.log10(step))) if step > 0 else 3
+    return f"{abs(value):.{decimals}f}°{positive if value >= 0 else negative}"
+
+
+def lonlat_ticks(ax, scenario: Scenario, n_ticks: int = 5) -> bool:
+    """Longitude ticks along the south edge and latitude ticks along the west edge of a chart map.
+
+    A map made by ``from-chart`` is in a transverse Mercator whose origin is the crop's south-west
+    corner (``source.crs``); a tick is the metre position of a round longitude on the south edge
+    (latitude ``bbox[1]``) or of a round latitude on the west edge (longitude ``bbox[0]``). Needs pyproj
+    (the ``charts`` extra); without it the axes stay in metres and False is returned.
+    """
+    try:
+        import pyproj  # lazy: the charts extra, only for maps made from charts
+    except ImportError:
+        return False
+    src = scenario.map_source
+    to_m = pyproj.Transformer.from_crs("EPSG:4326", pyproj.CRS.from_proj4(src.crs), always_xy=True)
+    to_deg = pyproj.Transformer.from_crs(pyproj.CRS.from_proj4(src.crs), "EPSG:4326", always_xy=True)
+    w, h = scenario.size
+    lon_min, lat_min = src.bbox[0], src.bbox[1]
+    lon_max, _ = to_deg.transform(w, 0.0)
+    _, lat_max = to_deg.transform(0.0, h)
+    for axis, (lo, hi), fixed, names in (
+        (ax.xaxis, (lon_min, lon_max), lat_min, ("E", "W")), (ax.yaxis, (lat_min, lat_max), lon_min, ("N", "S")),
+    ):
+        eps = 1e-6 * (hi - lo)  # the crop's size is rounded down to 1 mm: keep a tick on its edge
+        values = [v for v in MaxNLocator(n_ticks).tick_values(lo, hi) if lo - eps <= v <= hi + eps]
+        step = values[1] - values[0] if len(values) > 1 else 0.0
+        if axis is ax.xaxis:
+            pos = [to_m.transform(v, fixed)[0] for v in values]
+        else:
+            pos = [to_m.transform(fixed, v)[1] for v in values]
+        axis.set_major_locator(FixedLocator(pos))
+        axis.set_major_formatter(FixedFormatter([_hemisphere(v, *names, step) for v in values]))
+    ax.set_xlabel("longitude (south edge)")
+    ax.set_ylabel("latitude (west edge)")
+    return True
 
 
 def render_scenario(

@@ -21,6 +21,12 @@ fixed. The format is described in ``docs/scenarios.md``::
     current:                   # optional: the water's velocity field (m/s), added to the boat's motion
       uniform: [0.1, 0.0]
       vortices: [{center: [10, 10], strength: 3.0, radius: 2.0}]   # Rankine cores
+    source:                    # optional: where a map made from a chart came from (from-chart writes it)
+      crs: "+proj=tmerc ..."   # PROJ string of the projection whose metres the map is in
+      bbox: [10.3, 63.42, 10.45, 63.47]   # lon_min, lat_min, lon_max, lat_max (degrees)
+      data: OpenStreetMap land polygons (roaring-landmask 0.11.0)
+      licence: OpenStreetMap contributors, ODbL   # optional
+      simplify_tolerance: 1.0  # m, <= safety_radius
 
 Constructing the dataclasses directly (as the generator does) only normalises types; call
 :meth:`Scenario.validate` to run the geometric checks on such an object.
@@ -67,6 +73,7 @@ __all__ = [
     "Vessel",
     "Vortex",
     "Current",
+    "MapSource",
 ]
 
 Point2 = tuple[float, float]
@@ -341,6 +348,37 @@ class Current:
         return d
 
 
+@dataclass(frozen=True)
+class MapSource:
+    """Where a map made from real geography came from (the ``source:`` section of a file).
+
+    ``crs`` is the PROJ string of the projection whose metres the map's coordinates are (its origin
+    at the crop's south-west corner, so that the float32 simulator sees small numbers), ``bbox`` the
+    crop in degrees ``(lon_min, lat_min, lon_max, lat_max)``, ``data`` the data source, ``licence``
+    its licence line (None when unknown) and ``simplify_tolerance`` how far (m) the simplification
+    may have moved the coastline: at most the scenario's ``safety_radius``, so that the grown
+    obstacles still hold the real land. The schema checks only the values; ``pyproj`` (the
+    ``charts`` extra) reads ``crs`` when plans are drawn back on longitude/latitude.
+    """
+
+    crs: str
+    bbox: tuple[float, float, float, float]
+    data: str
+    simplify_tolerance: float
+    licence: str | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "bbox", tuple(float(x) for x in self.bbox))
+        object.__setattr__(self, "simplify_tolerance", float(self.simplify_tolerance))
+
+    def to_dict(self) -> dict:
+        d: dict[str, Any] = {"crs": self.crs, "bbox": list(self.bbox), "data": self.data}
+        if self.licence is not None:
+            d["licence"] = self.licence
+        d["simplify_tolerance"] = self.simplify_tolerance
+        return d
+
+
 # --------------------------------------------------------------------------------------
 # YAML loading: strict about duplicates, lenient about YAML 1.1's float spelling
 # --------------------------------------------------------------------------------------
@@ -403,7 +441,10 @@ _Dumper.add_representer(
 # field parsing
 # --------------------------------------------------------------------------------------
 
-_TOP_KEYS = ("name", "size", "start", "goal", "goal_radius", "safety_radius", "obstacles", "vessels", "current")
+_TOP_KEYS = ("name", "size", "start", "goal", "goal_radius", "safety_radius", "obstacles", "vessels", "current",
+             "source")
+_SOURCE_KEYS = ("crs", "bbox", "data", "licence", "simplify_tolerance")
+_SOURCE_REQUIRED = ("crs", "bbox", "data", "simplify_tolerance")
 _VESSEL_KEYS = ("start", "heading_deg", "speed", "radius", "behaviour", "waypoints")
 _VORTEX_KEYS = ("center", "strength", "radius")
 _REQUIRED_TOP_KEYS = ("size", "start", "goal")
@@ -590,6 +631,25 @@ class _Parser:
                                    radius=self.positive(v["radius"], f"{where}.radius")))
         return Current(uniform=uniform, vortices=tuple(vortices))
 
+    def text(self, v: Any, field: str) -> str:
+        if not isinstance(v, str) or not v.strip():
+            self.fail(field, f"must be a non-empty string, got {type(v).__name__} {v!r}")
+        return v
+
+    def map_source(self, item: Any, field: str) -> MapSource:
+        body = self.mapping(item, field)
+        self.keys(body, _SOURCE_KEYS, _SOURCE_REQUIRED, field)
+        bbox = body["bbox"]
+        if not isinstance(bbox, (list, tuple)) or len(bbox) != 4:
+            self.fail(f"{field}.bbox", f"must be a list [lon_min, lat_min, lon_max, lat_max], got {bbox!r}")
+        bbox = tuple(self.number(x, f"{field}.bbox[{i}]") for i, x in enumerate(bbox))
+        licence = self.text(body["licence"], f"{field}.licence") if "licence" in body else None
+        return MapSource(crs=self.text(body["crs"], f"{field}.crs"), bbox=bbox,
+                         data=self.text(body["data"], f"{field}.data"),
+                         simplify_tolerance=self.non_negative(body["simplify_tolerance"],
+                                                              f"{field}.simplify_tolerance"),
+                         licence=licence)
+
 
 # --------------------------------------------------------------------------------------
 # the scenario
@@ -614,6 +674,8 @@ class Scenario:
     name: str | None = None
     vessels: tuple[Vessel, ...] = ()
     current: Current | None = None
+    #: the ``source:`` section (a map made from a chart); None on synthetic maps
+    map_source: MapSource | None = None
 
     def __post_init__(self):
         # normalise types only (lists -> tuples, ints -> floats) so that equality and
@@ -635,6 +697,8 @@ class Scenario:
         object.__setattr__(self, "vessels", vessels)
         if self.current is not None and not isinstance(self.current, Current):
             raise TypeError(f"current must be a Current or None, got {self.current!r}")
+        if self.map_source is not None and not isinstance(self.map_source, MapSource):
+            raise TypeError(f"map_source must be a MapSource or None, got {self.map_source!r}")
 
     # -- properties ---------------------------------------------------------------------
 
@@ -684,6 +748,8 @@ class Scenario:
             d["vessels"] = [v.to_dict() for v in self.vessels]
         if self.current is not None:
             d["current"] = self.current.to_dict()
+        if self.map_source is not None:
+            d["source"] = self.map_source.to_dict()
         return d
 
     def to_yaml(self, path: str | Path, header: str | None = None) -> Path:
@@ -703,6 +769,8 @@ class Scenario:
             d["vessels"] = [_FlowDict(v) for v in d["vessels"]]
         if "current" in d and "vortices" in d["current"]:
             d["current"]["vortices"] = [_FlowDict(v) for v in d["current"]["vortices"]]
+        if "source" in d:
+            d["source"]["bbox"] = _FlowList(d["source"]["bbox"])
         text = yaml.dump(d, Dumper=_Dumper, sort_keys=False, default_flow_style=None, width=1000)
         if header:
             text = "".join(f"# {line}".rstrip() + "\n" for line in header.splitlines()) + text
@@ -743,6 +811,7 @@ class Scenario:
         obstacles = tuple(p.obstacle(o, f"obstacles[{i}]") for i, o in enumerate(raw_obstacles))
         vessels = tuple(p.vessel(v, f"vessels[{i}]") for i, v in enumerate(raw_vessels))
         current = p.current(d["current"], "current") if d.get("current") is not None else None
+        map_source = p.map_source(d["source"], "source") if d.get("source") is not None else None
 
         scenario = cls(
             size=size,
@@ -754,6 +823,7 @@ class Scenario:
             name=name,
             vessels=vessels,
             current=current,
+            map_source=map_source,
         )
         scenario.validate(source=source, check_path=check_path)
         return scenario
@@ -828,6 +898,7 @@ class Scenario:
                     )
         self._validate_vessels(p)
         self._validate_current(p)
+        self._validate_map_source(p)
         if check_path and not path_exists(self):
             raise NoPathError(
                 f"no collision-free path from start {_fmt_pt(self.start)} to goal "
@@ -896,3 +967,21 @@ class Scenario:
                 p.fail(f"{field}.strength", f"must be finite, got {v.strength!r}")
             if not (math.isfinite(v.radius) and v.radius > 0):
                 p.fail(f"{field}.radius", f"must be a finite number > 0, got {_fmt(v.radius)}")
+
+    def _validate_map_source(self, p: _Parser) -> None:
+        m = self.map_source
+        if m is None:
+            return
+        lon0, lat0, lon1, lat1 = m.bbox
+        for i, (x, limit) in enumerate(zip(m.bbox, (180.0, 90.0, 180.0, 90.0))):
+            if not (math.isfinite(x) and -limit <= x <= limit):
+                p.fail(f"source.bbox[{i}]", f"must be within [-{limit:g}, {limit:g}] degrees, got {x!r}")
+        if not (lon0 < lon1 and lat0 < lat1):
+            p.fail("source.bbox", f"must be [lon_min, lat_min, lon_max, lat_max] with min < max, got {list(m.bbox)}")
+        tol = m.simplify_tolerance
+        if not (math.isfinite(tol) and tol >= 0):
+            p.fail("source.simplify_tolerance", f"must be a finite number >= 0, got {tol!r}")
+        if tol > self.safety_radius:
+            p.fail("source.simplify_tolerance",
+                   f"{_fmt(tol)} m is larger than safety_radius {_fmt(self.safety_radius)} m: the simplified "
+                   "coast may lie that far inside the real one, so the clearance would not cover the real land")
