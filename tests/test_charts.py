@@ -377,7 +377,26 @@ def test_chart_maps_are_drawn_with_longitude_and_latitude_ticks():
     x_expected = frame.to_metres([0.0, 0.002, 0.004, 0.006, 0.008, 0.01], [0.0] * 6)[0]
     assert np.allclose(ax.get_xticks(), x_expected)
     assert ax.get_xlabel() == "longitude (south edge)" and ax.get_ylabel() == "latitude (west edge)"
+    assert [t.get_text() for t in ax.texts] == [f"data: {OSM}"]  # the attribution ODbL asks for
+    small = Figure(figsize=(1.3, 1.3)).add_subplot()  # a contact sheet's panel: no room for it
+    draw_scenario(small, s, show_reference=False)
+    assert list(small.texts) == []
     plain = Figure().add_subplot()
     draw_scenario(plain, Scenario(size=(20, 20), start=(1, 1), goal=(19, 19), obstacles=(Polygon(
         vertices=((5, 5), (8, 5), (8, 9))),)), show_reference=False)
     assert plain.get_xlabel() == "x [m]"
+
+
+def test_a_plan_over_a_chart_map_keeps_the_lon_lat_axes(tmp_path, monkeypatch):
+    charts = _charts()
+    from matplotlib.figure import Figure
+
+    from usv_torchrl.plotting import figures
+
+    s = charts.chart_scenario(BBOX, (0.002, 0.008), (0.008, 0.008), [shapely.box(*ISLAND)])
+    drawn = {}
+    monkeypatch.setattr(figures, "_save", lambda fig, out: drawn.setdefault("fig", fig) and out)
+    figures.plot_path_on_map(s, {"plan": np.array([s.start, s.goal])}, tmp_path / "p.png", show_reference=False)
+    (ax,) = drawn["fig"].axes
+    assert isinstance(drawn["fig"], Figure)
+    assert ax.get_xlabel() == "longitude (south edge)" and ax.get_xticklabels()[1].get_text() == "0.002°E"

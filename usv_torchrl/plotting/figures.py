@@ -115,8 +115,9 @@ def plot_path_on_map(
                           label=label, zorder=6 if last else 5)
         ax.plot(pts[-1, 0], pts[-1, 1], ".", color=line.get_color(), ms=8, zorder=6)
     ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel("X (m)")
-    ax.set_ylabel("Y (m)")
+    if getattr(scenario, "map_source", None) is None:  # a chart map keeps draw_scenario's lon/lat axes
+        ax.set_xlabel("X (m)")
+        ax.set_ylabel("Y (m)")
     if title:
         ax.set_title(title)
     handles, _ = ax.get_legend_handles_labels()

@@ -150,7 +150,10 @@ def draw_scenario(ax, scenario: Scenario, show_reference: bool = True, vessel_se
     ax.set_ylabel("y [m]")
     if scenario.map_source is not None:
         lonlat_ticks(ax, scenario)
-        if scenario.map_source.licence:  # ODbL asks for the attribution wherever the data is shown
+        # ODbL asks for the attribution wherever the data is shown; a contact sheet's small panels
+        # (about 1.3 in wide) cannot carry the line, their sheet must
+        width_in = ax.figure.get_size_inches()[0] * ax.get_position().width
+        if scenario.map_source.licence and width_in >= 3.0:
             ax.text(0.995, 0.005, f"data: {scenario.map_source.licence}", transform=ax.transAxes, ha="right",
                     va="bottom", fontsize=6, color="#283747", zorder=6)
     return reference
