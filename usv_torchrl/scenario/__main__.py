@@ -118,7 +118,10 @@ def _from_chart(args) -> int:
         [f"--bbox {' '.join(f'{x:g}' for x in args.bbox)}", f"--start={args.start}", f"--goal={args.goal}"]
         + ([f"--source {Path(args.source).name}"] if args.source else [])
         + ([f"--min-depth {args.min_depth:g}"] if args.min_depth is not None else [])
-        + [f"--safety-radius {args.safety_radius:g}"])
+        + [f"--safety-radius {args.safety_radius:g}"]
+        + ([f"--simplify {args.simplify:g}"] if args.simplify is not None else [])
+        + ([f"--goal-radius {args.goal_radius:g}"] if args.goal_radius != 0.5 else [])
+        + ([f"--name {args.name}"] if args.name else []))
     header = f"made by: {command}\nland: {scenario.map_source.data}"
     if licence:
         header += f"; {licence}"

@@ -218,7 +218,17 @@ def osm_data_line() -> str:
 
 
 def _polygons(geoms) -> list:
-    return [g for g in geoms if g is not None and g.geom_type in ("Polygon", "MultiPolygon") and not g.is_empty]
+    """Every polygon in ``geoms`` (a geometry or a sequence of them), multi-geometries and collections
+    (what cutting and repairing make: a polygon with a sliver of edge) flattened, the rest dropped."""
+    out: list = []
+    for g in [geoms] if isinstance(geoms, shapely.Geometry) else geoms:
+        if g is None or g.is_empty:
+            continue
+        if g.geom_type == "Polygon":
+            out.append(g)
+        elif hasattr(g, "geoms"):
+            out += _polygons(list(g.geoms))
+    return out
 
 
 def file_land(path: str | Path, min_depth: float | None = None) -> tuple[list, str]:
@@ -293,21 +303,20 @@ def crop_land(frame: LocalFrame, land_lonlat: Sequence, tolerance: float):
     pad = 0.01 * max(lon1 - lon0, lat1 - lat0)
     window = shapely.box(lon0 - pad, lat0 - pad, lon1 + pad, lat1 + pad)
     # cut in lon/lat first: a continent's polygon has 770,000 vertices, the crop a few hundred
-    near = [g for g in shapely.intersection(np.asarray(land_lonlat, dtype=object), window) if not g.is_empty]
-    near = _polygons(shapely.make_valid(np.asarray(near, dtype=object))) if near else []
+    near = _polygons(shapely.intersection(np.asarray(land_lonlat, dtype=object), window))
+    near = _polygons(list(shapely.make_valid(np.asarray(near, dtype=object)))) if near else []
     if not near:
         return shapely.Polygon(), []
     # simplify inside a margin around the crop, then cut to it: the crop's edge stays a straight cut
     margin = rect.buffer(max(10.0 * tolerance, 1.0), join_style="mitre")
     land = shapely.intersection(shapely.unary_union(frame.project(np.asarray(near, dtype=object))), margin)
-    land = shapely.unary_union([ShapelyPolygon(p.exterior) for p in shapely.get_parts(land)
-                                if p.geom_type == "Polygon"])  # lakes filled
+    land = shapely.unary_union([ShapelyPolygon(p.exterior) for p in _polygons(land)])  # lakes filled
     true_land = shapely.intersection(land, rect)
     simple = land.simplify(max(tolerance - GRID, 0.0), preserve_topology=True) if tolerance > GRID else land
     simple = shapely.set_precision(shapely.intersection(simple, rect), GRID)
     obstacles = []
-    for part in shapely.get_parts(simple):
-        if part.geom_type != "Polygon" or part.area <= 0:
+    for part in _polygons(simple):
+        if part.area <= 0:
             continue
         ring = np.round(np.asarray(part.exterior.coords)[:-1], 3)
         obstacles.append(Polygon(vertices=[tuple(v) for v in ring]))

@@ -1,5 +1,5 @@
 # Waitemata Harbour wharves, Auckland, New Zealand
-# made by: python -m usv_torchrl.scenario from-chart --bbox 174.759 -36.849 174.781 -36.831 --start=174.77649,-36.84063 --goal=174.76691,-36.84149 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox 174.759 -36.849 174.781 -36.831 --start=174.77649,-36.84063 --goal=174.76691,-36.84149 --safety-radius 2 --name auckland_2
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: auckland_2
 size: [1997.797, 1997.5430000000001]

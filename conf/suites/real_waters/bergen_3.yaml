@@ -1,5 +1,5 @@
 # Bergen harbour (Vagen and Puddefjorden), Norway
-# made by: python -m usv_torchrl.scenario from-chart --bbox 5.3018 60.389 5.3382 60.407 --start=5.31693,60.40394 --goal=5.32344,60.39508 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox 5.3018 60.389 5.3382 60.407 --start=5.31693,60.40394 --goal=5.32344,60.39508 --safety-radius 2 --name bergen_3
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: bergen_3
 size: [2007.228, 2005.5420000000001]

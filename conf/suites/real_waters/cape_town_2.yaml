@@ -1,5 +1,5 @@
 # Table Bay harbour and V&A Waterfront, Cape Town, South Africa
-# made by: python -m usv_torchrl.scenario from-chart --bbox 18.4192 -33.914 18.4408 -33.896 --start=18.42351,-33.89704 --goal=18.42857,-33.90028 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox 18.4192 -33.914 18.4408 -33.896 --start=18.42351,-33.89704 --goal=18.42857,-33.90028 --safety-radius 2 --name cape_town_2
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: cape_town_2
 size: [1997.52, 1996.5720000000001]

@@ -1,5 +1,5 @@
 # Port of Dakar and Goree, Senegal
-# made by: python -m usv_torchrl.scenario from-chart --bbox -17.4293 14.666 -17.4107 14.684 --start=-17.4229,14.67375 --goal=-17.42305,14.6687 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox -17.4293 14.666 -17.4107 14.684 --start=-17.4229,14.67375 --goal=-17.42305,14.6687 --safety-radius 2 --name dakar_1
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: dakar_1
 size: [2003.51, 1991.6200000000001]

@@ -1,5 +1,5 @@
 # Port of Dakar and Goree, Senegal
-# made by: python -m usv_torchrl.scenario from-chart --bbox -17.4293 14.666 -17.4107 14.684 --start=-17.41998,14.6693 --goal=-17.42709,14.67369 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox -17.4293 14.666 -17.4107 14.684 --start=-17.41998,14.6693 --goal=-17.42709,14.67369 --safety-radius 2 --name dakar_2
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: dakar_2
 size: [2003.51, 1991.6200000000001]

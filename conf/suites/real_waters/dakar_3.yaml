@@ -1,5 +1,5 @@
 # Port of Dakar and Goree, Senegal
-# made by: python -m usv_torchrl.scenario from-chart --bbox -17.4293 14.666 -17.4107 14.684 --start=-17.42569,14.67547 --goal=-17.42178,14.66957 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox -17.4293 14.666 -17.4107 14.684 --start=-17.42569,14.67547 --goal=-17.42178,14.66957 --safety-radius 2 --name dakar_3
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: dakar_3
 size: [2003.51, 1991.6200000000001]

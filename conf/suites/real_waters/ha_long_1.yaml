@@ -1,5 +1,5 @@
 # Ha Long Bay karst islands, Vietnam
-# made by: python -m usv_torchrl.scenario from-chart --bbox 107.07 20.841 107.09 20.859 --start=107.07608,20.85134 --goal=107.07289,20.84759 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox 107.07 20.841 107.09 20.859 --start=107.07608,20.85134 --goal=107.07289,20.84759 --safety-radius 2 --name ha_long_1
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: ha_long_1
 size: [1998.338, 1992.871]

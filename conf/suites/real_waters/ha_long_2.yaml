@@ -1,5 +1,5 @@
 # Ha Long Bay karst islands, Vietnam
-# made by: python -m usv_torchrl.scenario from-chart --bbox 107.07 20.841 107.09 20.859 --start=107.08825,20.84459 --goal=107.08334,20.84672 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox 107.07 20.841 107.09 20.859 --start=107.08825,20.84459 --goal=107.08334,20.84672 --safety-radius 2 --name ha_long_2
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: ha_long_2
 size: [1998.338, 1992.871]

@@ -1,5 +1,5 @@
 # Ha Long Bay karst islands, Vietnam
-# made by: python -m usv_torchrl.scenario from-chart --bbox 107.07 20.841 107.09 20.859 --start=107.08676,20.8558 --goal=107.0849,20.84973 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox 107.07 20.841 107.09 20.859 --start=107.08676,20.8558 --goal=107.0849,20.84973 --safety-radius 2 --name ha_long_3
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: ha_long_3
 size: [1998.338, 1992.871]

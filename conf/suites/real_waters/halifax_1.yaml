@@ -1,5 +1,5 @@
 # Halifax Harbour, Nova Scotia, Canada
-# made by: python -m usv_torchrl.scenario from-chart --bbox -63.5776 44.651 -63.5524 44.669 --start=-63.56231,44.66413 --goal=-63.56787,44.662 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox -63.5776 44.651 -63.5524 44.669 --start=-63.56231,44.66413 --goal=-63.56787,44.662 --safety-radius 2 --name halifax_1
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: halifax_1
 size: [1998.9650000000001, 2000.252]

@@ -1,5 +1,5 @@
 # Halifax Harbour, Nova Scotia, Canada
-# made by: python -m usv_torchrl.scenario from-chart --bbox -63.5776 44.651 -63.5524 44.669 --start=-63.57269,44.66504 --goal=-63.55953,44.66263 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox -63.5776 44.651 -63.5524 44.669 --start=-63.57269,44.66504 --goal=-63.55953,44.66263 --safety-radius 2 --name halifax_2
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: halifax_2
 size: [1998.9650000000001, 2000.252]

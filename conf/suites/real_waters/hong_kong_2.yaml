@@ -1,5 +1,5 @@
 # Victoria Harbour, Hong Kong
-# made by: python -m usv_torchrl.scenario from-chart --bbox 114.162 22.282 114.182 22.3 --start=114.16585,22.29933 --goal=114.17576,22.29254 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox 114.162 22.282 114.182 22.3 --start=114.16585,22.29933 --goal=114.17576,22.29254 --safety-radius 2 --name hong_kong_2
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: hong_kong_2
 size: [1999.3, 1993.2150000000001]

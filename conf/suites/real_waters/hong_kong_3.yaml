@@ -1,5 +1,5 @@
 # Victoria Harbour, Hong Kong
-# made by: python -m usv_torchrl.scenario from-chart --bbox 114.162 22.282 114.182 22.3 --start=114.17052,22.29255 --goal=114.166,22.29753 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox 114.162 22.282 114.182 22.3 --start=114.17052,22.29255 --goal=114.166,22.29753 --safety-radius 2 --name hong_kong_3
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: hong_kong_3
 size: [1999.3, 1993.2150000000001]

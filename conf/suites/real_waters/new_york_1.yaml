@@ -1,5 +1,5 @@
 # Upper New York Bay and Governors Island, USA
-# made by: python -m usv_torchrl.scenario from-chart --bbox -74.0268 40.686 -74.0032 40.704 --start=-74.01237,40.68733 --goal=-74.02276,40.69305 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox -74.0268 40.686 -74.0032 40.704 --start=-74.01237,40.68733 --goal=-74.02276,40.69305 --safety-radius 2 --name new_york_1
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: new_york_1
 size: [1994.983, 1998.864]

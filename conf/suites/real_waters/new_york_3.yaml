@@ -1,5 +1,5 @@
 # Upper New York Bay and Governors Island, USA
-# made by: python -m usv_torchrl.scenario from-chart --bbox -74.0268 40.686 -74.0032 40.704 --start=-74.00975,40.68865 --goal=-74.0262,40.68933 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox -74.0268 40.686 -74.0032 40.704 --start=-74.00975,40.68865 --goal=-74.0262,40.68933 --safety-radius 2 --name new_york_3
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: new_york_3
 size: [1994.983, 1998.864]

@@ -1,5 +1,5 @@
 # Guanabara Bay entrance at Sugarloaf, Rio de Janeiro, Brazil
-# made by: python -m usv_torchrl.scenario from-chart --bbox -43.1698 -22.944 -43.1502 -22.926 --start=-43.15827,-22.94171 --goal=-43.15262,-22.94294 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox -43.1698 -22.944 -43.1502 -22.926 --start=-43.15827,-22.94171 --goal=-43.15262,-22.94294 --safety-radius 2 --name rio_1
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: rio_1
 size: [2010.269, 1993.375]

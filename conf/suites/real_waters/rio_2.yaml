@@ -1,5 +1,5 @@
 # Guanabara Bay entrance at Sugarloaf, Rio de Janeiro, Brazil
-# made by: python -m usv_torchrl.scenario from-chart --bbox -43.1698 -22.944 -43.1502 -22.926 --start=-43.15398,-22.94359 --goal=-43.1633,-22.93958 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox -43.1698 -22.944 -43.1502 -22.926 --start=-43.15398,-22.94359 --goal=-43.1633,-22.93958 --safety-radius 2 --name rio_2
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: rio_2
 size: [2010.269, 1993.375]

@@ -1,5 +1,5 @@
 # Guanabara Bay entrance at Sugarloaf, Rio de Janeiro, Brazil
-# made by: python -m usv_torchrl.scenario from-chart --bbox -43.1698 -22.944 -43.1502 -22.926 --start=-43.1513,-22.94172 --goal=-43.15819,-22.94027 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox -43.1698 -22.944 -43.1502 -22.926 --start=-43.1513,-22.94172 --goal=-43.15819,-22.94027 --safety-radius 2 --name rio_3
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: rio_3
 size: [2010.269, 1993.375]

@@ -1,5 +1,5 @@
 # Keppel Harbour and Sentosa, Singapore
-# made by: python -m usv_torchrl.scenario from-chart --bbox 103.823 1.25 103.841 1.268 --start=103.83111,1.26433 --goal=103.83058,1.25681 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox 103.823 1.25 103.841 1.268 --start=103.83111,1.26433 --goal=103.83058,1.25681 --safety-radius 2 --name singapore_1
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: singapore_1
 size: [2003.277, 1990.346]

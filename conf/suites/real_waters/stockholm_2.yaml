@@ -1,5 +1,5 @@
 # Stockholm archipelago at Vaxholm, Sweden
-# made by: python -m usv_torchrl.scenario from-chart --bbox 18.3374 59.393 18.3726 59.411 --start=18.34435,59.40755 --goal=18.34035,59.39881 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox 18.3374 59.393 18.3726 59.411 --start=18.34435,59.40755 --goal=18.34035,59.39881 --safety-radius 2 --name stockholm_2
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: stockholm_2
 size: [2000.028, 2005.237]

@@ -1,5 +1,5 @@
 # Trondheim harbour, Trondheimsfjord, Norway
-# made by: python -m usv_torchrl.scenario from-chart --bbox 10.3749 63.4285 10.4151 63.4465 --start=10.39155,63.43955 --goal=10.41336,63.44139 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox 10.3749 63.4285 10.4151 63.4465 --start=10.39155,63.43955 --goal=10.41336,63.44139 --safety-radius 2 --name trondheim_3
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: trondheim_3
 size: [2007.131, 2006.434]

@@ -1,5 +1,5 @@
 # False Creek and English Bay, Vancouver, Canada
-# made by: python -m usv_torchrl.scenario from-chart --bbox -123.149 49.263 -123.121 49.281 --start=-123.13884,49.27338 --goal=-123.14655,49.27875 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox -123.149 49.263 -123.121 49.281 --start=-123.13884,49.27338 --goal=-123.14655,49.27875 --safety-radius 2 --name vancouver_2
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: vancouver_2
 size: [2008.886, 2001.8700000000001]

@@ -1,5 +1,5 @@
 # Wellington harbour (Lambton), New Zealand
-# made by: python -m usv_torchrl.scenario from-chart --bbox 174.773 -41.294 174.797 -41.276 --start=174.79251,-41.27757 --goal=174.78154,-41.28075 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox 174.773 -41.294 174.797 -41.276 --start=174.79251,-41.27757 --goal=174.78154,-41.28075 --safety-radius 2 --name wellington_2
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: wellington_2
 size: [2010.2450000000001, 1999.069]

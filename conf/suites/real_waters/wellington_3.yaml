@@ -1,5 +1,5 @@
 # Wellington harbour (Lambton), New Zealand
-# made by: python -m usv_torchrl.scenario from-chart --bbox 174.773 -41.294 174.797 -41.276 --start=174.78117,-41.28854 --goal=174.78722,-41.29027 --safety-radius 2
+# made by: python -m usv_torchrl.scenario from-chart --bbox 174.773 -41.294 174.797 -41.276 --start=174.78117,-41.28854 --goal=174.78722,-41.29027 --safety-radius 2 --name wellington_3
 # land: OpenStreetMap land polygons (roaring-landmask 0.11.0); OpenStreetMap contributors, ODbL
 name: wellington_3
 size: [2010.2450000000001, 1999.069]
