@@ -29,8 +29,10 @@ SUITE = conf_dir() / "suites" / "real_waters"
 OSM = "OpenStreetMap contributors, ODbL"
 
 
-def _charts():
-    pytest.importorskip("pyproj", reason=f"pyproj missing: {CHARTS_EXTRA}")
+def _charts(*also: str):
+    """The charts module, skipping the test without pyproj (and the modules ``also`` names)."""
+    for module in ("pyproj", *also):
+        pytest.importorskip(module, reason=f"{module} missing: {CHARTS_EXTRA}")
     from usv_torchrl.scenario import charts
 
     return charts
@@ -92,7 +94,7 @@ def test_projection_round_trip_is_within_1_cm_on_a_5_km_crop():
 
 
 def test_a_synthetic_coastline_file_becomes_the_expected_obstacles(tmp_path):
-    charts = _charts()
+    charts = _charts("geopandas", "pyogrio")
     from usv_torchrl.scenario.__main__ import main
 
     src = _geojson(tmp_path / "coast.geojson", [
@@ -160,9 +162,8 @@ def test_tolerance_zero_keeps_every_vertex_and_the_default_is_half_the_safety_ra
 
 
 def test_chart_depth_areas_shallower_than_min_depth_are_obstacles(tmp_path):
-    charts = _charts()
-    geopandas = pytest.importorskip("geopandas", reason=f"geopandas missing: {CHARTS_EXTRA}")
-    pytest.importorskip("pyogrio", reason=f"pyogrio missing: {CHARTS_EXTRA}")
+    charts = _charts("geopandas", "pyogrio")
+    import geopandas
     # a chart's two object classes as layers of a GeoPackage (what ogr2ogr makes of an S-57 file)
     path = tmp_path / "chart.gpkg"
     geopandas.GeoDataFrame({"OBJNAM": ["island"]}, geometry=[shapely.box(*ISLAND)], crs="EPSG:4326").to_file(
@@ -181,8 +182,8 @@ def test_chart_depth_areas_shallower_than_min_depth_are_obstacles(tmp_path):
 
 
 def test_a_projected_file_is_read_in_its_crs(tmp_path):
-    charts = _charts()
-    geopandas = pytest.importorskip("geopandas", reason=f"geopandas missing: {CHARTS_EXTRA}")
+    charts = _charts("geopandas", "pyogrio")
+    import geopandas
     # the island in UTM zone 31N metres: read back in degrees
     island = geopandas.GeoSeries([shapely.box(*ISLAND)], crs="EPSG:4326").to_crs("EPSG:32631")
     path = tmp_path / "utm.gpkg"
@@ -204,8 +205,11 @@ def _error(charts, *args, **kw) -> str:
 
 def test_errors_name_the_argument():
     charts = _charts()
-    land = [shapely.Polygon(shapely.box(*ISLAND)), shapely.box(*COAST)]
-    assert _error(charts, BBOX, (0.005, 0.005), (0.008, 0.008), land) == (
+    lake = shapely.box(*LAKE).exterior.coords
+    land = [shapely.Polygon(shapely.box(*ISLAND).exterior.coords, [lake]), shapely.box(*COAST)]
+    assert _error(charts, BBOX, (0.0042, 0.0042), (0.008, 0.008), land) == (
+        "--start 0.0042,0.0042: lies on land (or in water that land encloses, e.g. a lake)")
+    assert _error(charts, BBOX, (0.005, 0.005), (0.008, 0.008), land) == (  # in the island's lake
         "--start 0.005,0.005: lies on land (or in water that land encloses, e.g. a lake)")
     assert _error(charts, BBOX, (0.008, 0.008), (0.005, 0.001), land) == (
         "--goal 0.005,0.001: lies on land (or in water that land encloses, e.g. a lake)")
@@ -234,8 +238,7 @@ def test_errors_name_the_argument():
 
 
 def test_file_errors_name_the_file(tmp_path, capsys):
-    charts = _charts()
-    pytest.importorskip("pyogrio", reason=f"pyogrio missing: {CHARTS_EXTRA}")
+    charts = _charts("geopandas", "pyogrio")
     from usv_torchrl.scenario.__main__ import main
 
     missing = tmp_path / "nope.geojson"
@@ -264,8 +267,7 @@ def test_file_errors_name_the_file(tmp_path, capsys):
 
 
 def test_osm_land_of_trondheim_harbour(tmp_path):
-    charts = _charts()
-    pytest.importorskip("roaring_landmask", reason=f"roaring-landmask missing: {CHARTS_EXTRA}")
+    charts = _charts("roaring_landmask")
     # the crop the issue measured: 7 polygons, 130 vertices (built once into the user's cache)
     land = charts.osm_land((10.30, 63.42, 10.45, 63.47))
     clipped = [g for g in shapely.intersection(land, shapely.box(10.30, 63.42, 10.45, 63.47)) if not g.is_empty]
