@@ -358,7 +358,7 @@ def test_the_default_suite_is_todays_generated_maps():
     assert OmegaConf.to_container(cfg.suite) == {
         "name": "generated", "files": None, "generator": "obstacles", "n_maps": 0, "seed": 2026,
         "size": [20.0, 20.0], "n_obstacles": [20, 40], "kinds": ["circle", "rect", "triangle"],
-        "radius_range": [0.4, 1.5], "traffic": None, "current": None,
+        "radius_range": [0.4, 1.5], "traffic": None, "current": None, "max_steps": None,
     }
     assert suite_scenarios(suite=cfg.suite) is None  # off until suite.n_maps > 0
     on = _evaluate_config("suite.n_maps=2", "suite.seed=3", "suite.n_obstacles=[2,3]")
@@ -369,7 +369,7 @@ def test_every_suite_file_names_itself_and_shipped_ones_follow_the_contract():
     from usv_torchrl.resources import conf_dir
 
     names = sorted(p.stem for p in (conf_dir() / "suite").glob("*.yaml"))
-    assert names == ["currents", "generated", "imazu", "traffic"]
+    assert names == ["currents", "generated", "imazu", "real_waters", "traffic"]
     for name in names:
         text = (conf_dir() / "suite" / f"{name}.yaml").read_text()
         assert text.startswith("# @package suite\n")
@@ -476,7 +476,16 @@ def test_cli_named_suite_end_to_end_and_an_unknown_name(tmp_path):
     proc = _cli("checkpoint=shortest_path", "suite=nope", f"out_dir={tmp_path}")
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr == ("usv_torchrl.evaluate: error: In 'evaluate': Could not find 'suite/nope' Available "
-                           "options in 'suite': currents generated imazu traffic\n")
+                           "options in 'suite': currents generated imazu real_waters traffic\n")
+
+
+def test_a_suite_may_carry_its_rollout_length_and_max_steps_overrides_it():
+    from usv_torchrl.evaluate import _suite_max_steps
+
+    assert _evaluate_config("suite=real_waters").suite.max_steps == 4000  # km-long paths at 1 m/s
+    assert _suite_max_steps(_evaluate_config("suite=real_waters")) == 4000
+    assert _suite_max_steps(_evaluate_config("suite=real_waters", "max_steps=50")) == 50
+    assert _suite_max_steps(_evaluate_config("suite=imazu")) is None  # the env options' own
 
 
 def test_the_aggregate_source_names_the_suite():

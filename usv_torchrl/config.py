@@ -121,6 +121,8 @@ class SuiteConfig:
     radius_range: list[float] = field(default_factory=lambda: [0.4, 1.5])
     traffic: Optional[dict[str, Any]] = None  # generator=traffic: random_traffic's keyword arguments
     current: Optional[dict[str, Any]] = None  # generator=currents: random_current's keyword arguments
+    # the rollout length the suite's maps need (real waters: km-long paths); max_steps= overrides it
+    max_steps: Optional[int] = None
 
 
 @dataclass

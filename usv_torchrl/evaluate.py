@@ -294,6 +294,11 @@ def evaluate_suite(
     return result
 
 
+def _suite_max_steps(cfg) -> int | None:
+    """The rollout length of a suite run: ``max_steps=``, else the suite's own (``suite.max_steps``)."""
+    return cfg.max_steps if cfg.max_steps is not None else cfg.suite.max_steps
+
+
 def _suite_source(cfg) -> str:
     if cfg.scenario_dir:
         return f"scenario_dir={cfg.scenario_dir}"
@@ -340,7 +345,7 @@ def _hydra_main(cfg: DictConfig) -> None:
             # Only option checks and map loading run above: their errors are the user's.
             raise ConfigError(str(err)) from err
         if scenarios is not None:
-            result = evaluate_suite(cfg.checkpoint, scenarios, out_dir, cfg.max_steps, cfg.device,
+            result = evaluate_suite(cfg.checkpoint, scenarios, out_dir, _suite_max_steps(cfg), cfg.device,
                                     cfg.k_nearest, source=_suite_source(cfg))
             print(json.dumps(result.aggregate))
             return
