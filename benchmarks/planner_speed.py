@@ -13,7 +13,9 @@ Three synthetic map families, built with shapely and given to the planner as ``P
   of the water, not at a vertex).
 
 ``vertices`` is the vertex count of the free water (every ring of the start's component, obstacles
-grown by the planner's tolerance). Each timing is one cold call: the graph of the map is built
+grown by the planner's tolerance), ``reflex`` the graph's nodes, ``searched`` the nodes whose edges
+the new planner had to find for this query (those in the ellipse around start and goal that can
+hold the path). Each timing is one cold call: the graph of the map is built
 (triangulation, bitangent pairs, visibility) and the path searched, as the first
 ``shortest_path(scenario)`` on a new map does. ``old`` is the planner as of ``OLD_COMMIT``, read
 from git and run side by side in the same process (it is skipped above ``--old-max`` vertices, as
@@ -195,6 +197,7 @@ def reference_maps() -> list[tuple[str, Scenario]]:
                      (16, dict(n_obstacles=(40, 60), kinds=("circle",), radius_range=(0.3, 1.0)))):
         maps += [(f"random_scenarios(6, {seed}, {kw})[{i}]", s) for i, s in enumerate(random_scenarios(6, seed, **kw))]
     maps += [(f"{name}_1000", build(1000, seed=1)) for name, build in FAMILIES.items()]
+    maps.append(("jagged_2000", jagged(2000, seed=2)))  # its triangulation has a sliver
     return maps
 
 
@@ -223,14 +226,14 @@ def main() -> None:
         record(args.record)
         return
     new, old = new_planner(), old_planner()
-    print(f"{'map':<18} {'vertices':>8} {'reflex':>6} {'edges':>7} {'new s':>7} {'old s':>8} {'speed-up':>8}  same")
+    print(f"{'map':<18} {'vertices':>8} {'reflex':>6} {'searched':>8} {'new s':>7} {'old s':>8} {'speed-up':>8}  same")
     for n in args.sizes:
         for fam in args.families:
             s = FAMILIES[fam](n, seed=args.seed)
             nv = water_vertices(s)
             t_new, length, path = cold_call(new, s)
             g = new._visibility_graph(map_key(s, 32), start_component(s))
-            row = f"{s.name:<18} {nv:>8} {len(g.pts):>6} {g.graph.number_of_edges():>7} {t_new:>7.2f}"
+            row = f"{s.name:<18} {nv:>8} {len(g.pts):>6} {int(g.done.sum()):>8} {t_new:>7.2f}"
             if nv <= args.old_max:
                 t_old, ref, ref_path = cold_call(old, s)
                 same = abs(length - ref) <= 1e-9 * ref and np.array_equal(path, ref_path)

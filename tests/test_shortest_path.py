@@ -1,7 +1,10 @@
-"""Reference planner: hand-computable lengths, collision-free waypoints, edge cases."""
+"""Reference planner: hand-computable lengths, collision-free waypoints, edge cases, and the
+same answers as the dense planner it replaced (recorded in tests/data)."""
 
 from __future__ import annotations
 
+import importlib
+import json
 import math
 from pathlib import Path
 
@@ -12,9 +15,15 @@ from shapely.geometry import LineString, Point
 
 from usv_torchrl.planning import shortest_path
 from usv_torchrl.scenario import Circle, Polygon, Rect, Scenario, ScenarioError, random_scenario
-from usv_torchrl.scenario.free_water import CLEARANCE_TOL, NoPathError, path_exists
+from usv_torchrl.scenario.free_water import CLEARANCE_TOL, NoPathError, map_key, path_exists, water_components
+
+# the module (the package re-exports the function under the same name)
+planner = importlib.import_module("usv_torchrl.planning.shortest_path")
 
 PRESETS = Path(__file__).resolve().parents[1] / "conf" / "scenario"
+#: Lengths and waypoints of the dense planner (every bitangent pair through ``covers``, commit
+#: 3fccbb6), written by ``benchmarks/planner_speed.py --record``, with each map's scenario.
+REFERENCE = json.loads((Path(__file__).parent / "data" / "shortest_path_reference.json").read_text())["maps"]
 TOL = 1e-5  # lengths: the planner's clearance tolerance adds ~1e-6 m per bend
 
 
@@ -251,3 +260,164 @@ def test_cache_returns_fresh_arrays():
 def test_unknown_backend():
     with pytest.raises(ValueError, match="unknown backend"):
         shortest_path(scenario(), backend="rrt")
+
+
+def test_detour_needs_a_wider_search_ellipse():
+    # a wall from the west edge to x = 15 between start and goal: the path (1.9x the straight
+    # line) lies outside the first ellipses searched (1.01x, 1.04x, 1.16x, 1.64x), so the search
+    # widens until it is certain
+    s = scenario([Rect((-1, 9.5), (15, 10.5))], start=(2, 2), goal=(2, 18))
+    length, path = shortest_path(s)
+    assert length == pytest.approx(2 * math.hypot(13, 7.5) + 1, abs=TOL)
+    assert len(path) == 4 and path[1] == pytest.approx([15, 9.5], abs=TOL)
+    assert_collision_free(s, path)
+    ref, _ = shortest_path(s, backend="extremitypathfinder")
+    assert length == pytest.approx(ref, abs=TOL)
+
+
+# --------------------------------------------------------------------------------------
+# the fast planner gives the dense planner's answers
+# --------------------------------------------------------------------------------------
+
+
+def test_reference_file_covers_every_preset_and_generated_maps():
+    names = [r["map"] for r in REFERENCE]
+    for name in FIXED_PRESETS:
+        assert name in names and f"{name} reversed" in names
+    assert sum(n.startswith("random[") for n in names) == 6  # the generated preset's first maps
+    assert sum(n.startswith("random_scenarios(") for n in names) == 18
+    assert {"jagged_1000", "archipelago_1000", "coast_1000", "jagged_2000"} <= set(names)
+
+
+@pytest.mark.parametrize("row", REFERENCE, ids=[r["map"] for r in REFERENCE])
+def test_same_length_and_path_as_the_dense_planner(row):
+    s = Scenario.from_dict(row["scenario"])
+    length, path = shortest_path(s)
+    assert length == pytest.approx(row["length"], rel=1e-9, abs=0)
+    assert path.tolist() == row["path"]  # same waypoints, bit for bit
+
+
+def bitangent_edges_by_covers(graph) -> list:
+    """The dense planner's graph, by definition: every pair of reflex vertices whose line is
+    tangent at both ends and whose segment ``covers`` holds in the water."""
+    k = len(graph.pts)
+    i, j = np.triu_indices(k, 1)
+    d = graph.pts[j] - graph.pts[i]
+    keep = graph._tangent(i, d) & graph._tangent(j, d) & np.any(d != 0.0, axis=1)
+    i, j = i[keep], j[keep]
+    ok = shapely.covers(graph.comp, shapely.linestrings(np.stack([graph.pts[i], graph.pts[j]], axis=1)))
+    i, j = i[ok], j[ok]
+    return list(zip(i.tolist(), j.tolist(), np.hypot(*(graph.pts[j] - graph.pts[i]).T).tolist()))
+
+
+GRAPH_MAPS = [r for r in REFERENCE if r["map"] in (*FIXED_PRESETS, "archipelago_1000")]
+
+
+@pytest.mark.parametrize("row", GRAPH_MAPS, ids=[r["map"] for r in GRAPH_MAPS])
+def test_whole_graph_is_the_dense_planners(row):
+    s = Scenario.from_dict(row["scenario"])
+    for comp in water_components(map_key(s, 32)):
+        graph = planner._VisibilityGraph(comp)
+        assert graph.mesh.ok
+        assert list(graph.graph.edges(data="weight")) == bitangent_edges_by_covers(graph)
+
+
+def test_a_query_finds_only_the_edges_it_needs():
+    row = next(r for r in REFERENCE if r["map"] == "coast_1000")
+    s = Scenario.from_dict(row["scenario"])
+    planner._shortest_path_cached.cache_clear()
+    planner._visibility_graph.cache_clear()
+    shortest_path(s)
+    graph = planner._visibility_graph(map_key(s, 32), 0)
+    searched = int(graph.done.sum())
+    assert 0 < searched < len(graph.pts) / 2  # a channel: the ellipse around the line is thin
+    # the reverse trip shares the map's graph and the same ellipse: nothing new to find
+    back_length, back = shortest_path(s.reversed())
+    assert int(graph.done.sum()) == searched
+    assert back_length == pytest.approx(row["length"], rel=1e-9) and back[::-1].tolist() == row["path"]
+
+
+def test_without_a_valid_triangulation_every_segment_goes_to_covers(monkeypatch):
+    row = next(r for r in REFERENCE if r["map"] == "map_25x25_80")
+    comp = water_components(map_key(Scenario.from_dict(row["scenario"]), 32))[0]
+    monkeypatch.setattr(planner.shapely, "constrained_delaunay_triangles", lambda g: shapely.GeometryCollection())
+    graph = planner._VisibilityGraph(comp)
+    assert not graph.mesh.ok and graph.ids is None
+    assert list(graph.graph.edges(data="weight")) == bitangent_edges_by_covers(graph)
+    length, path = graph.query(row["scenario"]["start"], row["scenario"]["goal"])
+    assert length == pytest.approx(row["length"], rel=1e-9) and path.tolist() == row["path"]
+
+
+# --------------------------------------------------------------------------------------
+# the triangle walk: exact, or undecided (then covers decides)
+# --------------------------------------------------------------------------------------
+
+
+def walk_statuses(s: Scenario, origin=None):
+    """Walk answers and covers answers for every vertex (or ``origin``) to every vertex."""
+    comp = water_components(map_key(s, 32))[0]
+    mesh = planner._Triangulation(comp)
+    assert mesh.ok
+    n = len(mesh.keys)
+    xy = np.stack([mesh.x, mesh.y], axis=1)
+    if origin is None:
+        a, b = (v.ravel() for v in np.meshgrid(np.arange(n), np.arange(n), indexing="ij"))
+        a, b = a[a != b], b[a != b]
+        status, start = mesh.visible(a, b), xy[a]
+    else:
+        q = np.asarray(origin, float)
+        b = np.flatnonzero(np.any(xy != q, axis=1))
+        status, start = mesh.visible_from_point(q, b), np.broadcast_to(q, (len(b), 2))
+    truth = shapely.covers(comp, shapely.linestrings(np.stack([start, xy[b]], axis=1)))
+    return status, truth, start, xy[b]
+
+
+def test_walk_agrees_with_covers_and_leaves_grazing_segments_undecided():
+    # three squares in a row with their tops on one line: segments along it pass through
+    # corners and run along edges, the cases left to covers
+    squares = [Rect((2, 8), (4, 12)), Rect((6, 9), (8, 12)), Rect((10, 10), (12, 12))]
+    status, truth, a, b = walk_statuses(scenario(squares, goal=(19, 0)))
+    assert np.all(truth[status == 1]) and not np.any(truth[status == 0])
+    tops = np.abs(a[:, 1] - 12) < 1e-3
+    along = tops & (np.abs(b[:, 1] - 12) < 1e-3) & (a[:, 0] == a[tops, 0].min()) & (b[:, 0] == a[tops, 0].max())
+    assert along.sum() == 1  # from the first square's top-left corner to the last one's top-right
+    assert status[along] == -1 and truth[along]  # undecided, and covers accepts it: it stays on edges
+    # the others undecided also graze a corner, run along an edge or leave into an obstacle
+    # (no bitangent does): a third of all vertex pairs on this axis-aligned map
+    assert np.mean(status >= 0) > 0.6
+
+
+@pytest.mark.parametrize("origin", [(0, 0), (20, 20), (0, 5), (10, 19.5), (5.5, 3.25)],
+                         ids=["shell corner", "far corner", "on the west edge", "inside near the edge", "inside"])
+def test_walk_from_a_point_agrees_with_covers(origin):
+    squares = [Rect((2, 8), (4, 12)), Rect((6, 9), (8, 12)), Circle((14, 6), 2.0), Polygon(((9, 2), (12, 3), (10, 5)))]
+    status, truth, _, _ = walk_statuses(scenario(squares, goal=(19, 0)), origin)
+    assert np.all(truth[status == 1]) and not np.any(truth[status == 0])
+    assert np.mean(status >= 0) > 0.9  # the walk decides nearly all of them itself
+
+
+def test_walk_through_sliver_triangles():
+    # the mitred growth of a sharp spike leaves two vertices ~1e-9 m apart: the triangulation
+    # then has a sliver (flat within rounding), which the walk crosses edge to edge
+    row = next(r for r in REFERENCE if r["map"] == "jagged_2000")
+    s = Scenario.from_dict(row["scenario"])
+    comp = water_components(map_key(s, 32))[0]
+    mesh = planner._Triangulation(comp)
+    (flat,) = np.flatnonzero(mesh.flat)
+    corners = np.stack([mesh.tx[flat], mesh.ty[flat]], axis=1)
+    assert np.sort(np.abs(np.diff(corners[[0, 1, 2, 0]], axis=0)).max(axis=1))[0] < 1e-8
+    xy = np.stack([mesh.x, mesh.y], axis=1)
+    # segments from the vertices around it to every vertex that cross one of its long edges:
+    # the walk goes through the sliver (~300 of them: covers is slow on this map)
+    a = np.flatnonzero(np.hypot(*(xy - corners[0]).T) < 30.0)
+    a, b = (v.ravel() for v in np.meshgrid(a, np.arange(len(xy)), indexing="ij"))
+    lines = shapely.linestrings(np.stack([xy[a], xy[b]], axis=1))
+    across = np.zeros(len(lines), dtype=bool)
+    for u, v in ((0, 1), (1, 2), (2, 0)):
+        across |= shapely.crosses(shapely.LineString(corners[[u, v]]), lines)
+    across = np.flatnonzero(across)
+    across = across[:: max(1, len(across) // 300)]
+    status = mesh.visible(a[across], b[across])
+    truth = shapely.covers(comp, lines[across])
+    assert np.all(truth[status == 1]) and not np.any(truth[status == 0])
+    assert (status >= 0).sum() > 100 and truth[status == 1].sum() > 10

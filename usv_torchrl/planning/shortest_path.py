@@ -5,11 +5,18 @@ It plans in the free water of ``usv_torchrl.scenario.free_water`` (the geometry 
 into conservative polygons, so the reference path is always really collision-free; only the
 connected component that holds the start matters.
 
-Search: a reduced visibility graph, built with shapely (vectorised ``covers`` tests, so the
-closed water, with start or goal on its edge such as the corner (0, 0), needs no special
-case) and searched with networkx A*. The graph nodes are the reflex vertices of the free
-water (convex obstacle corners) and the edges are only the visible segments that are
-tangent at both ends, the only ones a shortest path can use.
+Search: a reduced visibility graph searched with networkx A*. The graph nodes are the reflex
+vertices of the free water (convex obstacle corners) and the edges are only the segments in
+the (closed) water that are tangent at both ends, the only ones a shortest path can use.
+Exact and fast on coastlines of thousands of vertices (docs/scenarios.md, "Reference planner"):
+
+* pairs are screened by the bitangent test first (vectorised numpy);
+* visibility is a batched walk along each segment through a constrained Delaunay
+  triangulation of the water (:class:`_Triangulation`); segments that graze a vertex within
+  rounding are left to ``shapely.covers``, so start or goal on the water's edge, such as the
+  corner (0, 0), need no special case and every answer is the one ``covers`` gives;
+* a query only finds the edges of the nodes that fit in an ellipse around start and goal
+  that can hold the path (:class:`_VisibilityGraph`), and keeps them for the next query.
 
 ``extremitypathfinder`` was the first choice, but without numba (not a dependency) it takes
 ~3 s to prepare an 80-obstacle map, so it is kept only as an independent cross-check
@@ -98,7 +105,13 @@ class _Triangulation:
 
     def __init__(self, comp):
         rings = [np.asarray(r.coords)[:-1] for r in (comp.exterior, *comp.interiors)]
-        parts = shapely.get_parts(shapely.constrained_delaunay_triangles(comp))
+        try:
+            parts = shapely.get_parts(shapely.constrained_delaunay_triangles(comp))
+        except shapely.errors.GEOSException:
+            parts = np.zeros(0, dtype=object)
+        self.ok = len(parts) > 0
+        if not self.ok:
+            return
         xy = shapely.get_coordinates(parts).reshape(-1, 4, 2)[:, :3]
         self.keys, inv = np.unique(_as_complex(xy.reshape(-1, 2)), return_inverse=True)
         self.x, self.y = self.keys.real.copy(), self.keys.imag.copy()
@@ -122,8 +135,7 @@ class _Triangulation:
         ring_ids = [self.ids(r) for r in rings]
         ring_edges = [np.minimum(r, np.roll(r, -1)) * n_v + np.maximum(r, np.roll(r, -1)) for r in ring_ids]
         self.ok = bool(
-            n_t > 0
-            and count.max() <= 2
+            count.max() <= 2
             and all((r >= 0).all() for r in ring_ids)
             and n_v == len(np.unique(np.concatenate(ring_ids)))
             and np.array_equal(np.unique(np.concatenate(ring_edges)), self.edges[count == 1])
@@ -217,7 +229,7 @@ class _Triangulation:
         # side the ray goes to; anything closer to a vertex is left to covers
         ex, ey = np.roll(self.tx, -1, axis=1) - self.tx, np.roll(self.ty, -1, axis=1) - self.ty
         s, near = _orient(ex, ey, q[0] - self.tx, q[1] - self.ty)
-        strict = (s > 0) & ~near
+        strict = (s > 0) & ~near & ~self.flat[:, None]  # never start in a flat triangle
         t0 = np.full(n, -1)
         inside = np.flatnonzero(strict.all(axis=1))
         on_edge = np.flatnonzero((strict.sum(axis=1) == 2) & near.any(axis=1))
