@@ -15,12 +15,13 @@ Three synthetic map families, built with shapely and given to the planner as ``P
 ``vertices`` is the vertex count of the free water (every ring of the start's component, obstacles
 grown by the planner's tolerance), ``reflex`` the graph's nodes, ``searched`` the nodes whose edges
 the new planner had to find for this query (those in the ellipse around start and goal that can
-hold the path). Each timing is one cold call: the graph of the map is built
-(triangulation, bitangent pairs, visibility) and the path searched, as the first
-``shortest_path(scenario)`` on a new map does. ``old`` is the planner as of ``OLD_COMMIT``, read
-from git and run side by side in the same process (it is skipped above ``--old-max`` vertices, as
-it grows as vertices^2 x vertices: ~275 s at 5,700 vertices on the 2-core VM). The two must give
-the same length (printed ``same``: relative difference <= 1e-9 and the same waypoints).
+hold the path). Each timing is one cold call: the graph of the map is built (triangulation,
+bitangent pairs, visibility) and the path searched, as the first ``shortest_path(scenario)`` on a
+new map does. ``whole`` builds the whole graph instead (every node searched: the cost when a
+query's path is so long that its ellipse holds every node; up to ``--whole-max`` vertices).
+``old`` is the planner as of ``OLD_COMMIT``, read from git and run side by side in the same process
+(skipped above ``--old-max`` vertices: it grows as vertices^3, minutes at 5,000). The two must give
+the same answer (``same``: lengths within 1e-9 relative and the same waypoints).
 
 ``--record PATH`` writes the reference file of ``tests/test_shortest_path.py`` instead: lengths and
 waypoints that the *old* planner gives on every fixed preset (both ways), on generated maps
@@ -219,6 +220,8 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 5000, 20000])
     ap.add_argument("--families", nargs="+", default=list(FAMILIES), choices=list(FAMILIES))
     ap.add_argument("--old-max", type=int, default=6000, help="skip the old planner above this many vertices")
+    ap.add_argument("--whole-max", type=int, default=6000,
+                    help="time the whole graph (every node searched, the worst case) up to this many vertices")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--record", type=Path, help="write the tests' reference file instead")
     args = ap.parse_args()
@@ -226,7 +229,8 @@ def main() -> None:
         record(args.record)
         return
     new, old = new_planner(), old_planner()
-    print(f"{'map':<18} {'vertices':>8} {'reflex':>6} {'searched':>8} {'new s':>7} {'old s':>8} {'speed-up':>8}  same")
+    print(f"{'map':<18} {'vertices':>8} {'reflex':>6} {'searched':>8} {'new s':>7} {'whole s':>7} {'old s':>8} "
+          f"{'speed-up':>8}  same")
     for n in args.sizes:
         for fam in args.families:
             s = FAMILIES[fam](n, seed=args.seed)
@@ -234,6 +238,13 @@ def main() -> None:
             t_new, length, path = cold_call(new, s)
             g = new._visibility_graph(map_key(s, 32), start_component(s))
             row = f"{s.name:<18} {nv:>8} {len(g.pts):>6} {int(g.done.sum()):>8} {t_new:>7.2f}"
+            if nv <= args.whole_max:
+                t = time.perf_counter()
+                whole = new._VisibilityGraph(g.comp)
+                whole.graph  # noqa: B018 (the property finds every edge)
+                row += f" {time.perf_counter() - t:>7.2f}"
+            else:
+                row += f" {'-':>7}"
             if nv <= args.old_max:
                 t_old, ref, ref_path = cold_call(old, s)
                 same = abs(length - ref) <= 1e-9 * ref and np.array_equal(path, ref_path)

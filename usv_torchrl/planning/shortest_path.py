@@ -130,7 +130,8 @@ class _Triangulation:
         nbr = np.full(3 * n_t, -1, dtype=np.int64)
         two = first[count == 2]
         nbr[order[two]], nbr[order[two + 1]] = order[two + 1] // 3, order[two] // 3
-        self.nbr = nbr.reshape(n_t, 3)
+        self.nbr, self.nbr_flat = nbr.reshape(n_t, 3), nbr
+        self.txy = np.hstack([self.tx, self.ty])
 
         ring_ids = [self.ids(r) for r in rings]
         ring_edges = [np.minimum(r, np.roll(r, -1)) * n_v + np.maximum(r, np.roll(r, -1)) for r in ring_ids]
@@ -186,25 +187,28 @@ class _Triangulation:
         for _ in range(len(self.tri) + 1):  # a ray meets each triangle once
             if not len(idx):
                 break
-            v = self.tri[t]
-            s, near = _orient(dx[:, None], dy[:, None], self.tx[t] - ox[:, None], self.ty[t] - oy[:, None])
-            hit = v == tg[:, None]
-            unsure = (near & ~hit & (v != oid[:, None])).any(axis=1)
-            hit = hit.any(axis=1)
-            neg = s < 0
-            e = _EXIT_EDGE[neg[:, 0] + 2 * neg[:, 1] + 4 * neg[:, 2]]
+            v, txy = self.tri[t], self.txy[t]  # corners, then their x (3) and y (3)
+            a, b = dx[:, None] * (txy[:, 3:] - oy[:, None]), dy[:, None] * (txy[:, :3] - ox[:, None])
+            s = a - b
+            # (columns by hand: much cheaper than .any(axis=1) on [M, 3])
+            hit3 = v == tg[:, None]
+            near = (np.abs(s) <= _ORIENT_TOL * (np.abs(a) + np.abs(b))) & ~hit3 & (v != oid[:, None])
+            unsure = near[:, 0] | near[:, 1] | near[:, 2]
+            hit = hit3[:, 0] | hit3[:, 1] | hit3[:, 2]
+            neg = (s < 0).view(np.uint8)
+            e = _EXIT_EDGE[neg[:, 0] | (neg[:, 1] << 1) | (neg[:, 2] << 2)]
             flat = np.flatnonzero(self.flat[t])
             if len(flat):
-                # three collinear corners (collinear ring vertices): the ray crosses their line
-                # through two of the edges; it leaves by the one it did not come in by
-                crossed = neg[flat] != np.roll(neg[flat], -1, axis=1)
-                crossed &= self.nbr[t[flat]] != prev[flat, None]
+                # three collinear corners (within rounding): the ray crosses their line through
+                # two of the edges; it leaves by the one it did not come in by
+                nf = neg[flat].astype(bool)
+                crossed = (nf != np.roll(nf, -1, axis=1)) & (self.nbr[t[flat]] != prev[flat, None])
                 e[flat] = np.where(crossed.sum(axis=1) == 1, np.argmax(crossed, axis=1), -1)
-            nxt = self.nbr[t, e]
+            nxt = self.nbr_flat[3 * t + e]
             sure = ~unsure & ~hit & (e >= 0)
             out[idx[hit & ~unsure]] = 1
             out[idx[sure & (nxt < 0)]] = 0
-            go = sure & (nxt >= 0)
+            go = np.flatnonzero(sure & (nxt >= 0))
             idx, ox, oy, oid, tg, dx, dy = idx[go], ox[go], oy[go], oid[go], tg[go], dx[go], dy[go]
             prev, t = t[go], nxt[go]
         return out
