@@ -17,7 +17,8 @@ grown by the planner's tolerance), ``reflex`` the graph's nodes, ``searched`` th
 the new planner had to find for this query (those in the ellipse around start and goal that can
 hold the path). Each timing is one cold call: the graph of the map is built (triangulation,
 bitangent pairs, visibility) and the path searched, as the first ``shortest_path(scenario)`` on a
-new map does. ``whole`` builds the whole graph instead (every node searched: the cost when a
+new map does (the free water itself, built when the scenario is validated, is not timed).
+``whole`` builds the whole graph instead (every node searched: the cost when a
 query's path is so long that its ellipse holds every node; up to ``--whole-max`` vertices).
 ``old`` is the planner as of ``OLD_COMMIT``, read from git and run side by side in the same process
 (skipped above ``--old-max`` vertices: it grows as vertices^3, minutes at 5,000). The two must give
