@@ -39,6 +39,7 @@ from usv_torchrl.cli import exit_on_user_error, run_hydra
 from usv_torchrl.config import EvalConfig, env_options, register_configs
 from usv_torchrl.controllers.path_follower import PathFollowerPolicy
 from usv_torchrl.controllers.potential_field import ROUTE_GUIDED_GAINS, PotentialFieldPolicy
+from usv_torchrl.controllers.traffic import TRAFFIC_BUILTINS, traffic_env_options, traffic_policy
 from usv_torchrl.errors import CheckpointError, ConfigError
 from usv_torchrl.evaluation.greedy import greedy_evaluation
 from usv_torchrl.evaluation.suite import (
@@ -58,7 +59,7 @@ EXPORTED_ACTOR_FORMAT = "usv_torchrl.actor/1"
 _EXPORTED_KEYS = ("config", "observation_dim", "env_options", "actor")
 
 #: ``checkpoint=`` names that are built-in planners, not files.
-BUILTIN_POLICIES = ("apf", "apf_route", "path_follower", "shortest_path")
+BUILTIN_POLICIES = ("apf", "apf_route", "path_follower", "shortest_path", *TRAFFIC_BUILTINS)
 #: the built-ins that read the observation, so ``k_nearest=`` sets how many obstacles they see
 POTENTIAL_FIELD_BUILTINS = ("apf", "apf_route")
 _K_NEAREST_ERROR = ("k_nearest= only applies to checkpoint=apf / apf_route: a trained actor's "
@@ -187,6 +188,11 @@ def _suite_policy(checkpoint: str, scenarios: Sequence[Scenario], max_steps, dev
             options, gains = dict(options, guidance="route"), ROUTE_GUIDED_GAINS
         env = make_suite_env(scenarios, options, max_steps, device)
         return PotentialFieldPolicy.from_env(env, **gains), env, checkpoint
+    if checkpoint in TRAFFIC_BUILTINS:
+        # The traffic baselines (vo, vo_colregs, apf_moving, path_follower_replan): they see the vessels.
+        options = traffic_env_options(checkpoint, default_env_options(k_nearest))
+        env = make_suite_env(scenarios, options, max_steps, device)
+        return traffic_policy(checkpoint, env), env, checkpoint
     if checkpoint == "path_follower":
         # The classical stack: the shortest path on the grown map, tracked by pure pursuit (it knows the map).
         env = make_suite_env(scenarios, default_env_options(k_nearest), max_steps, device)

@@ -179,7 +179,7 @@ class PotentialFieldPolicy(TensorDictModuleBase):
         speed_frac, omega_frac = obs[..., 0], obs[..., 1]
         goal = obs[..., 2:4] * s
         edges = obs[..., 7:15].unflatten(-1, (4, 2)) * s  # offsets to the 4 edges, body frame
-        slots = obs[..., _N_OWN:].unflatten(-1, (self.k, _N_OBS))
+        slots = obs[..., _N_OWN: _N_OWN + _N_OBS * self.k].unflatten(-1, (self.k, _N_OBS))
         # Repulsors: the k obstacle slots (nearest surface point, clearance, valid) and the edges.
         off = torch.cat((slots[..., :2] * s, edges), dim=-2)  # [*B, k+4, 2] boat -> nearest point
         dist = torch.cat((slots[..., 2] * s, edges.norm(dim=-1)), dim=-1)  # [*B, k+4]
@@ -201,6 +201,7 @@ class PotentialFieldPolicy(TensorDictModuleBase):
         side = torch.where((tangent * ref.unsqueeze(-2)).sum(-1, keepdim=True) >= 0, 1.0, -1.0)
         push = away + self.tangential_gain * side * tangent
         force = self.attractive_gain * goal_dir + (mag.unsqueeze(-1) * push).sum(-2)
+        force = self._extra_force(obs, force)
         error = torch.atan2(force[..., 1], force[..., 0])  # desired heading, body frame
 
         # PD on the heading, in units of the angular acceleration limit.
@@ -216,6 +217,10 @@ class PotentialFieldPolicy(TensorDictModuleBase):
         target = lim.max_speed * (floor + (1.0 - floor) * align * ramp)
         throttle = (target - speed_frac * lim.max_speed) / (lim.max_acceleration * lim.dt)
         return torch.stack((steer, throttle), dim=-1).clamp(-1.0, 1.0)
+
+    def _extra_force(self, obs: torch.Tensor, force: torch.Tensor) -> torch.Tensor:
+        """The total force, with what a subclass adds (moving obstacles); here nothing."""
+        return force
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         """Write ``"action"`` from ``"observation"``; returns the same tensordict."""

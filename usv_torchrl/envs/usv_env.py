@@ -637,6 +637,10 @@ class USVEnv(EnvBase):
         p0 = self._position
         goal = self._goal
         current = None if self._currents is None else self._currents.velocity(p0, self._map_index)
+        boat = None  # what give_way vessels react to: the boat as it is at the start of the step
+        if self._vessels is not None and self._vessels.has_give_way:
+            velocity = self._speed.unsqueeze(-1) * torch.stack((self._heading.cos(), self._heading.sin()), -1)
+            boat = (p0, self._heading, velocity if current is None else velocity + current)
         (p1, heading, speed, omega, dpsi, forward) = integrate(
             self.limits, tensordict.get("action"), p0, self._heading, self._speed, self._angular_velocity, current
         )
@@ -653,7 +657,7 @@ class USVEnv(EnvBase):
         if self._vessels is not None:
             q0, tables = self._vessel_position, self._vessel_tables
             self._vessel_position, self._vessel_heading, self._vessel_waypoint = advance(
-                tables, q0, self._vessel_heading, self._vessel_waypoint, self.limits.dt
+                tables, q0, self._vessel_heading, self._vessel_waypoint, self.limits.dt, boat
             )
             reach = self._vessel_reach(tables, self._map_index)
             # A boat that reached the goal stopped there, but the sweep moves it to the goal over the

@@ -10,7 +10,22 @@ vessel keeps its course. A ``route`` vessel's course points at its next waypoint
 would reach the waypoint ends on it (the step is shorter: motion within a step stays one straight
 segment, which the swept collision test assumes), the next waypoint becomes the target, and after
 the last one the vessel keeps the course of its last leg. Vessels are not carried by the current
-(their autopilots hold course over ground) and do not see obstacles or the boat.
+(their autopilots hold course over ground) and do not see obstacles.
+
+A ``give_way`` vessel keeps the COLREGs itself with respect to the boat (``give_way_course``):
+each step it first turns toward its wanted course by at most ``GIVE_WAY_TURN_RATE_DEG`` per
+second, then moves along its new heading (one straight segment, as above). Its wanted course is
+its base course (``heading_deg``) less ``GIVE_WAY_ALTERATION_DEG`` (a turn to starboard) while
+giving way is required, else the base course (it stands on, or returns to its course once clear).
+Giving way is required when, were it to sail its base course from where it is now, the boat at
+its present velocity would come within ``radius + GIVE_WAY_DOMAIN`` of it (CPA) within
+``GIVE_WAY_HORIZON`` seconds while within ``GIVE_WAY_RANGE`` (hull clearance), and the encounter
+(``usv_torchrl.envs.colregs``, the boat seen from the vessel's bow at its base course) makes the
+vessel the give-way vessel of a crossing (the boat on its starboard side) or one of a head-on
+pair. Judging the risk on the base course rather than the present one makes the rule stateless
+(no hysteresis state per vessel): the vessel keeps its alteration until its own course would be
+safe again. Other encounters (the boat on its port side, overtaking, overtaken) leave it on its
+course: it stands on, and does not take rule 17(b)'s last-moment action.
 """
 
 from __future__ import annotations
@@ -21,7 +36,19 @@ from typing import Sequence
 
 import torch
 
+from usv_torchrl.envs.colregs import Encounter, classify_encounter, encounter_angles
 from usv_torchrl.scenario import Scenario
+
+#: A give-way vessel's alteration to starboard from its base course (rule 16: "substantial action").
+GIVE_WAY_ALTERATION_DEG = 45.0
+#: How fast a give-way vessel turns (deg/s): a ship turns slower than the boat's 20 deg/s.
+GIVE_WAY_TURN_RATE_DEG = 10.0
+#: CPA clearance (m, beyond its hull) below which a give-way vessel sees a risk of collision
+#: (the safety domain of the COLREG metrics, ``EncounterRules.safety_domain``).
+GIVE_WAY_DOMAIN = 1.0
+#: How far ahead in time (s) and in hull clearance (m) a give-way vessel looks.
+GIVE_WAY_HORIZON = 15.0
+GIVE_WAY_RANGE = 10.0
 
 
 @dataclass
@@ -33,12 +60,15 @@ class VesselTensors:
     speed: torch.Tensor  # [M, V]
     radius: torch.Tensor  # [M, V]
     is_route: torch.Tensor  # [M, V] bool
+    is_give_way: torch.Tensor  # [M, V] bool
     waypoints: torch.Tensor  # [M, V, W, 2]
     n_waypoints: torch.Tensor  # [M, V] long
     valid: torch.Tensor  # [M, V] bool
     has_routes: bool = True  # whether any vessel is a route vessel (False: the route logic is skipped)
+    has_give_way: bool = True  # whether any vessel is a give_way vessel (False: that logic is skipped)
 
-    _TENSORS = ("start", "heading", "speed", "radius", "is_route", "waypoints", "n_waypoints", "valid")
+    _TENSORS = ("start", "heading", "speed", "radius", "is_route", "is_give_way", "waypoints", "n_waypoints",
+                "valid")
 
     @property
     def n_vessels(self) -> int:
@@ -52,7 +82,8 @@ class VesselTensors:
         w = max(w, 1)  # a gather needs one slot
         t = cls(
             start=torch.zeros(m, v, 2), heading=torch.zeros(m, v), speed=torch.zeros(m, v), radius=torch.zeros(m, v),
-            is_route=torch.zeros(m, v, dtype=torch.bool), waypoints=torch.zeros(m, v, w, 2),
+            is_route=torch.zeros(m, v, dtype=torch.bool), is_give_way=torch.zeros(m, v, dtype=torch.bool),
+            waypoints=torch.zeros(m, v, w, 2),
             n_waypoints=torch.zeros(m, v, dtype=torch.long), valid=torch.zeros(m, v, dtype=torch.bool),
         )
         for i, s in enumerate(scenarios):
@@ -61,16 +92,19 @@ class VesselTensors:
                 t.heading[i, j] = math.radians(x.heading_deg) if x.heading_deg is not None else 0.0
                 t.speed[i, j], t.radius[i, j] = x.speed, x.radius
                 t.is_route[i, j] = x.behaviour == "route"
+                t.is_give_way[i, j] = x.behaviour == "give_way"
                 if x.waypoints:
                     t.waypoints[i, j, : len(x.waypoints)] = torch.tensor(x.waypoints)
                 t.n_waypoints[i, j] = len(x.waypoints)
                 t.valid[i, j] = True
-        return cls(**{k: getattr(t, k).to(device) for k in cls._TENSORS}, has_routes=bool(t.is_route.any()))
+        return cls(**{k: getattr(t, k).to(device) for k in cls._TENSORS}, has_routes=bool(t.is_route.any()),
+                   has_give_way=bool(t.is_give_way.any()))
 
     def select(self, index: torch.Tensor) -> VesselTensors:
         """Rows ``index`` of the leading dimension: ``pool.select(map_index)`` gives one row per boat,
         and selecting from that, a subset of boats."""
-        return VesselTensors(**{k: getattr(self, k)[index] for k in self._TENSORS}, has_routes=self.has_routes)
+        return VesselTensors(**{k: getattr(self, k)[index] for k in self._TENSORS}, has_routes=self.has_routes,
+                             has_give_way=self.has_give_way)
 
     def initial_state(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """``(position, heading, waypoint index)`` at the start of an episode."""
@@ -101,10 +135,47 @@ def aim(tables: VesselTensors, position: torch.Tensor, heading: torch.Tensor, wa
     return torch.where(has_target, bearing, heading)
 
 
+def give_way_course(
+    tables: VesselTensors, position: torch.Tensor, boat: tuple[torch.Tensor, torch.Tensor, torch.Tensor]
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The course ``[N, V]`` each vessel would steer by the give-way rule (module docstring), and
+    whether it gives way ``[N, V]`` (only meaningful for ``give_way`` vessels).
+
+    ``boat`` is ``(position [N, 2], heading [N], velocity over ground [N, 2])`` at the start of
+    the step; ``position`` the vessels' ``[N, V, 2]``.
+    """
+    boat_position, boat_heading, boat_velocity = boat
+    base = tables.heading
+    base_velocity = tables.speed.unsqueeze(-1) * torch.stack((base.cos(), base.sin()), dim=-1)
+    offset = boat_position.unsqueeze(-2) - position  # the boat seen from each vessel
+    dcpa, tcpa = closest_approach(offset, boat_velocity.unsqueeze(-2) - base_velocity)
+    clearance = offset.norm(dim=-1) - tables.radius
+    risk = ((clearance <= GIVE_WAY_RANGE) & (dcpa < tables.radius + GIVE_WAY_DOMAIN)
+            & (tcpa > 0) & (tcpa <= GIVE_WAY_HORIZON))
+    bearing, course_difference = encounter_angles(position, base, boat_position.unsqueeze(-2),
+                                                  boat_heading.unsqueeze(-1))
+    role = classify_encounter(bearing, course_difference)
+    gives = risk & ((role == int(Encounter.CROSSING_GIVE_WAY)) | (role == int(Encounter.HEAD_ON)))
+    return torch.where(gives, base - math.radians(GIVE_WAY_ALTERATION_DEG), base), gives
+
+
 def advance(
-    tables: VesselTensors, position: torch.Tensor, heading: torch.Tensor, waypoint: torch.Tensor, dt: float
+    tables: VesselTensors, position: torch.Tensor, heading: torch.Tensor, waypoint: torch.Tensor, dt: float,
+    boat: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """One step of every vessel: ``(position, heading, waypoint)`` after it (see the module docstring)."""
+    """One step of every vessel: ``(position, heading, waypoint)`` after it (see the module docstring).
+
+    ``boat`` (``(position [N, 2], heading [N], velocity over ground [N, 2])`` at the start of the
+    step) is what ``give_way`` vessels react to; required when the tables have any.
+    """
+    if tables.has_give_way:
+        if boat is None:
+            raise ValueError("give_way vessels need the boat's state: pass boat=(position, heading, velocity)")
+        wanted, _ = give_way_course(tables, position, boat)
+        turn = math.radians(GIVE_WAY_TURN_RATE_DEG) * dt
+        error = torch.remainder(wanted - heading + math.pi, 2 * math.pi) - math.pi
+        turned = torch.remainder(heading + error.clamp(-turn, turn) + math.pi, 2 * math.pi) - math.pi
+        heading = torch.where(tables.is_give_way, turned, heading)
     step = tables.speed * dt
     moved = position + step.unsqueeze(-1) * torch.stack((heading.cos(), heading.sin()), dim=-1)
     if not tables.has_routes:

@@ -218,8 +218,13 @@ def _obstacle_reach(o: Obstacle) -> tuple[str, float]:
 # --------------------------------------------------------------------------------------
 
 #: How a vessel moves: ``constant`` keeps its course and speed; ``route`` heads for each of its
-#: waypoints in turn at its speed, then keeps the course of its last leg.
-VESSEL_BEHAVIOURS = ("constant", "route")
+#: waypoints in turn at its speed, then keeps the course of its last leg; ``give_way`` holds its
+#: course like a constant vessel but keeps the COLREGs itself with respect to the boat (alters to
+#: starboard when the boat is on its starboard side in a crossing or meets it head-on, stands on
+#: otherwise, returns to its course when clear; ``usv_torchrl.envs.vessels``).
+VESSEL_BEHAVIOURS = ("constant", "route", "give_way")
+#: The behaviours whose ``heading_deg`` is their (base) course and that have no waypoints.
+COURSE_BEHAVIOURS = ("constant", "give_way")
 
 
 @dataclass(frozen=True)
@@ -227,8 +232,9 @@ class Vessel:
     """Another ship: a disk of ``radius`` moving at ``speed`` (m/s) from ``start``.
 
     ``heading_deg`` (world angle, counter-clockwise from +x) is the course of a ``constant``
-    vessel; a ``route`` vessel has none of its own (it heads for its next waypoint), so its
-    ``heading_deg`` is None.
+    vessel and the base course of a ``give_way`` one (it returns to it after giving way); a
+    ``route`` vessel has none of its own (it heads for its next waypoint), so its ``heading_deg``
+    is None.
     """
 
     start: Point2
@@ -554,16 +560,17 @@ class _Parser:
         speed = self.non_negative(body["speed"], f"{field}.speed")
         radius = self.positive(body["radius"], f"{field}.radius")
         heading, waypoints = None, ()
-        if behaviour == "constant":
+        if behaviour in COURSE_BEHAVIOURS:
             if "waypoints" in body:
                 self.fail(f"{field}.waypoints", "only a vessel with behaviour: route has waypoints")
             if "heading_deg" not in body:
-                self.fail(field, "missing required key 'heading_deg' (the course of a constant vessel)")
+                self.fail(field, f"missing required key 'heading_deg' (the course of a {behaviour} vessel)")
             heading = self.number(body["heading_deg"], f"{field}.heading_deg")
         else:
             if "heading_deg" in body:
                 self.fail(f"{field}.heading_deg",
-                          "a route vessel heads for its next waypoint: give heading_deg only with behaviour: constant")
+                          "a route vessel heads for its next waypoint: give heading_deg only with behaviour: "
+                          "constant or give_way")
             if "waypoints" not in body:
                 self.fail(field, "missing required key 'waypoints' (behaviour: route)")
             raw = body["waypoints"]
@@ -851,15 +858,17 @@ class Scenario:
                 for axis, name in ((0, "x"), (1, "y")):
                     if not abs(pt[axis]) <= MAX_COORDINATE:
                         p.fail(f"{field}.{label}", _precision_problem(pt[axis], name))
-            if v.behaviour == "constant":
+            if v.behaviour in COURSE_BEHAVIOURS:
                 if v.heading_deg is None or not math.isfinite(v.heading_deg):
-                    p.fail(f"{field}.heading_deg", f"a constant vessel needs a finite course, got {v.heading_deg!r}")
+                    p.fail(f"{field}.heading_deg",
+                           f"a {v.behaviour} vessel needs a finite course, got {v.heading_deg!r}")
                 if v.waypoints:
                     p.fail(f"{field}.waypoints", "only a vessel with behaviour: route has waypoints")
             else:
                 if v.heading_deg is not None:
                     p.fail(f"{field}.heading_deg",
-                           "a route vessel heads for its next waypoint: give heading_deg only with behaviour: constant")
+                           "a route vessel heads for its next waypoint: give heading_deg only with behaviour: "
+                           "constant or give_way")
                 if not v.waypoints:
                     p.fail(f"{field}.waypoints", "a route vessel needs at least one waypoint")
                 # a zero-length leg has no course

@@ -1,0 +1,53 @@
+"""The traffic baselines as ``checkpoint=`` names: each one's env options and its policy.
+
+=========================  ======================================================  ==============
+name                       policy                                                  observation
+=========================  ======================================================  ==============
+``vo``                     :class:`VelocityObstaclePolicy`                          route-guided
+``vo_colregs``             the same, preferring starboard while giving way          route-guided
+``apf_moving``             :class:`MovingPotentialFieldPolicy`, ``apf_route`` gains  route-guided
+``path_follower_replan``   :class:`ReplanningPathFollower`                          plain
+=========================  ======================================================  ==============
+
+All see ``TRAFFIC_K_VESSELS`` vessel slots (the random traffic suites have up to 8 vessels per
+map). See ``docs/baselines.md``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from usv_torchrl.controllers.moving_potential_field import MovingPotentialFieldPolicy
+from usv_torchrl.controllers.potential_field import ROUTE_GUIDED_GAINS
+from usv_torchrl.controllers.replanning import ReplanningPathFollower
+from usv_torchrl.controllers.velocity_obstacle import VelocityObstaclePolicy
+
+__all__ = ["TRAFFIC_BUILTINS", "TRAFFIC_K_VESSELS", "VO_COLREGS_WEIGHT", "traffic_env_options", "traffic_policy"]
+
+TRAFFIC_BUILTINS = ("vo", "vo_colregs", "apf_moving", "path_follower_replan")
+#: vessel slots the traffic baselines observe
+TRAFFIC_K_VESSELS = 8
+#: ``colregs_weight`` of ``vo_colregs``: a full port turn of the window costs as much as a
+#: candidate one ``max_speed`` off the preferred velocity
+VO_COLREGS_WEIGHT = 1.0
+
+
+def traffic_env_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
+    """``options`` (``USVEnv`` options) as baseline ``name`` needs them."""
+    if name not in TRAFFIC_BUILTINS:
+        raise ValueError(f"unknown traffic baseline {name!r} (known: {', '.join(TRAFFIC_BUILTINS)})")
+    options = dict(options, k_vessels=TRAFFIC_K_VESSELS)
+    if name != "path_follower_replan":  # the tracker has its own plans; the others steer along the route
+        options["guidance"] = "route"
+    return options
+
+
+def traffic_policy(name: str, env):
+    """The policy of baseline ``name`` for ``env`` (built with :func:`traffic_env_options`)."""
+    if name in ("vo", "vo_colregs"):
+        return VelocityObstaclePolicy.from_env(env, colregs_weight=VO_COLREGS_WEIGHT if name == "vo_colregs" else 0.0)
+    if name == "apf_moving":
+        return MovingPotentialFieldPolicy.from_env(env, **ROUTE_GUIDED_GAINS)
+    if name == "path_follower_replan":
+        return ReplanningPathFollower.from_env(env)
+    raise ValueError(f"unknown traffic baseline {name!r} (known: {', '.join(TRAFFIC_BUILTINS)})")
