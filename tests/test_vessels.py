@@ -93,6 +93,13 @@ VESSEL_ERRORS = {
                                "vessels[0].waypoints[0]: (18, 2) repeats the start"),
     "waypoint repeats waypoint": ({"vessels": [_v(ROUTE, waypoints=[[1, 1], [1, 1]])]},
                                   "vessels[0].waypoints[1]: (1, 1) repeats waypoints[0]"),
+    "give_way without heading": ({"vessels": [_v(CONSTANT, behaviour="give_way", heading_deg=...)]},
+                                 "vessels[0]: missing required key 'heading_deg' (the course of a give_way vessel)"),
+    "give_way with waypoints": ({"vessels": [_v(CONSTANT, behaviour="give_way", waypoints=[[1, 1]])]},
+                                "vessels[0].waypoints: only a vessel with behaviour: route has waypoints"),
+    "misspelt give_way": ({"vessels": [_v(CONSTANT, behaviour="give-way")]},
+                          "vessels[0].behaviour: unknown behaviour 'give-way' (allowed: constant, route, give_way); "
+                          "did you mean 'give_way'?"),
     "on the start": ({"vessels": [_v(CONSTANT, start=[0.5, 0])]},
                      "vessels[0].start: (0.5, 0) puts the hull (radius 0.6) over the scenario's start (0, 0)"),
     "on the goal with safety": ({"safety_radius": 0.5, "vessels": [_v(CONSTANT, start=[19, 18])]},
@@ -380,3 +387,94 @@ def test_cli_check_counts_vessels_and_the_current(tmp_path, capsys):
     assert main(["check", str(path)]) == 0
     out = capsys.readouterr().out
     assert ", 0 obstacles, 2 vessels, current <= 0.5 m/s, shortest path 26.870 m" in out
+
+
+# --------------------------------------------------------------------------------------
+# give_way vessels
+# --------------------------------------------------------------------------------------
+
+GIVE_WAY = {"start": [10, 16], "heading_deg": -90, "speed": 1.0, "radius": 0.5, "behaviour": "give_way"}
+
+
+def test_give_way_vessel_loads_validates_and_round_trips(tmp_path):
+    s = Scenario.from_dict(with_vessels(GIVE_WAY), source=SOURCE)
+    assert s.vessels[0] == Vessel((10, 16), -90, 1.0, 0.5, "give_way")
+    path = tmp_path / "gw.yaml"
+    s.to_yaml(path)
+    assert Scenario.from_yaml(path) == s
+    bad = Vessel(start=(10, 16), heading_deg=None, speed=1, radius=0.5, behaviour="give_way")
+    with pytest.raises(ScenarioError, match=r"vessels\[0\]\.heading_deg: a give_way vessel needs a finite course"):
+        Scenario(**{**s.__dict__, "vessels": (bad,)}).validate()
+
+
+def _crossing(*vessels: Vessel, steps: int):
+    """The vessels' tracks and headings while a scripted boat sails east along y = 10 at 1 m/s from x = 4."""
+    tables = VesselTensors.from_scenarios(
+        [Scenario(size=(20, 20), start=(1, 1), goal=(19, 1), vessels=vessels).validate()])
+    q, h, w = tables.initial_state()
+    headings, track = [h], [q]
+    for t in range(steps):
+        boat = (torch.tensor([[4.0 + t, 10.0]]), torch.tensor([0.0]), torch.tensor([[1.0, 0.0]]))
+        q, h, w = advance(tables, q, h, w, 1.0, boat)
+        headings.append(h)
+        track.append(q)
+    return torch.rad2deg(torch.stack(headings)[:, 0]), torch.stack(track)[:, 0]
+
+
+def test_give_way_vessel_alters_to_starboard_when_the_boat_is_on_its_starboard_side():
+    # Vessel southbound from (10, 16), boat eastbound from (4, 10): both reach (10, 10) at t = 6.
+    # Seen from the vessel's bow the boat bears -45 deg (starboard): it gives way (rule 15).
+    heading, track = _crossing(Vessel((10, 16), -90, 1.0, 0.5, "give_way"), steps=4)
+    # 10 deg/s to starboard (clockwise) toward -90 - 45 = -135, then moving along the new heading
+    assert heading[:5, 0].tolist() == pytest.approx([-90.0, -100.0, -110.0, -120.0, -130.0], abs=1e-4)
+    expected = torch.tensor([10.0, 16.0]) + torch.tensor([[math.cos(math.radians(a)), math.sin(math.radians(a))]
+                                                           for a in (-100.0, -110.0)]).cumsum(0)
+    assert torch.allclose(track[1:3, 0], expected, atol=1e-5)
+
+
+def test_stand_on_and_constant_vessels_keep_course_and_the_give_way_vessel_returns_to_its_course():
+    # The mirror image: the vessel comes from (10, 16) but the boat is on its port side (it sails
+    # from the east): no give-way duty, it stands on. A constant vessel beside it moves identically.
+    tables = VesselTensors.from_scenarios([Scenario(size=(20, 20), start=(1, 1), goal=(19, 1), vessels=(
+        Vessel((10, 16), -90, 1.0, 0.5, "give_way"), Vessel((12, 16), -90, 1.0, 0.5, "constant"))).validate()])
+    q, h, w = tables.initial_state()
+    for t in range(6):
+        boat = (torch.tensor([[16.0 - t, 10.0]]), torch.tensor([math.pi]), torch.tensor([[-1.0, 0.0]]))
+        q, h, w = advance(tables, q, h, w, 1.0, boat)
+        assert torch.rad2deg(h[0]).tolist() == pytest.approx([-90.0, -90.0], abs=1e-5)
+    assert torch.allclose(q[0], torch.tensor([[10.0, 10.0], [12.0, 10.0]]), atol=1e-5)
+    # Giving way, then clear: once the boat has passed, the vessel turns back to -90 at 10 deg/s.
+    heading, _ = _crossing(Vessel((10, 16), -90, 1.0, 0.5, "give_way"), steps=30)
+    assert heading[:, 0].min().item() == pytest.approx(-135.0, abs=1e-4)
+    assert heading[-1, 0].item() == pytest.approx(-90.0, abs=1e-4)
+
+
+def test_give_way_vessel_alters_to_starboard_head_on():
+    # Westbound vessel 9 m ahead of an eastbound boat (hull clearance 8.5 <= 10 m): head-on, rule 14.
+    heading, _ = _crossing(Vessel((13, 10), 180, 1.0, 0.5, "give_way"), steps=2)
+    assert heading[:3, 0].tolist() == pytest.approx([180.0, 170.0, 160.0], abs=1e-4)  # toward north: starboard
+
+
+def test_give_way_needs_the_boat_and_maps_without_them_ignore_it():
+    tables = tables_of(Vessel((10, 16), -90, 1.0, 0.5, "give_way"))
+    q, h, w = tables.initial_state()
+    with pytest.raises(ValueError, match=r"give_way vessels need the boat's state"):
+        advance(tables, q, h, w, 1.0)
+    constant = tables_of(Vessel((10, 16), -90, 1.0, 0.5, "constant"))
+    assert not constant.has_give_way
+    q, h, w = constant.initial_state()
+    boat = (torch.tensor([[4.0, 10.0]]), torch.tensor([0.0]), torch.tensor([[1.0, 0.0]]))
+    assert all(torch.equal(a, b) for a, b in zip(advance(constant, q, h, w, 1.0), advance(constant, q, h, w, 1.0, boat)))
+
+
+def test_env_moves_give_way_vessels_against_each_boats_own_state():
+    # Boat 0 sails east through the crossing; boat 1 (same map) turns away north at once, so its
+    # copy of the vessel sees no risk and stands on: per-boat traffic, one batched step.
+    sc = Scenario(size=(20, 20), start=(4, 10), goal=(18, 10), vessels=(Vessel((10, 16), -90, 1.0, 0.5, "give_way"),))
+    env = USVEnv(sc.validate(), batch_size=[2], initial_heading=0.0, min_speed=0.0, max_steps=20)
+    td = env.reset()
+    env._speed = torch.tensor([1.0, 1.0])
+    env._heading = torch.tensor([0.0, math.pi])  # boat 1 faces away, west
+    td = env.step(td.set("action", torch.zeros(2, 2)))["next"]
+    assert torch.rad2deg(env._vessel_heading[:, 0]).tolist() == pytest.approx([-100.0, -90.0], abs=1e-4)
+    assert torch.allclose(td["vessel_position"][1, 0], torch.tensor([10.0, 15.0]), atol=1e-5)

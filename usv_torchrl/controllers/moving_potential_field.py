@@ -15,10 +15,10 @@ planning for mobile robots using potential field method") and their COLREG varia
   and scaled by the urgency ``1 - tau / vessel_horizon`` (a far-off CPA pushes gently; a vessel
   already past its CPA, ``tcpa = 0``, pushes as a present obstacle);
 * direction: away from ``r_tau`` (so the boat steers off the point where the two would meet,
-  not off where the vessel is now), plus ``starboard_gain`` times the magnitude to starboard
-  while the boat must give way (rule 15 crossing or rule 14 head-on, classified from the slot)
-  and the CPA is within ``vessel_influence`` inside the horizon; for a vessel dead on a collision
-  course ``r_tau`` is near zero and the starboard push decides the side.
+  not off where the vessel is now); with ``colregs`` (the default), straight to starboard while
+  the boat must give way (rule 15 crossing or rule 14 head-on, classified from the slot) with
+  the CPA ahead inside the horizon. On a collision course ``r_tau`` is near zero and its
+  direction arbitrary, so without the COLREG rule the side is chance.
 
 What it knows: the observation (obstacle and vessel slots, the goal features: with
 ``guidance="route"`` they point along the planned route, as for ``apf_route``).
@@ -47,17 +47,16 @@ class MovingPotentialFieldPolicy(PotentialFieldPolicy):
         observe_current: whether the observation ends with the flow sensor (not used).
         vessel_gain, vessel_influence: the Khatib gain and ``d0`` (m) of a vessel's repulsion.
         vessel_horizon: how far ahead (s) the field predicts the vessels.
-        starboard_gain: the starboard share of a give-way vessel's repulsion (0: no COLREG bias).
+        colregs: push a vessel the boat must give way to straight to starboard (False: away only).
         min_vessel_clearance: the clamp of the predicted clearance (m).
     """
 
-    VESSEL_GAIN_NAMES = ("vessel_gain", "vessel_influence", "vessel_horizon", "starboard_gain",
-                         "min_vessel_clearance")
+    VESSEL_GAIN_NAMES = ("vessel_gain", "vessel_influence", "vessel_horizon", "colregs", "min_vessel_clearance")
 
     def __init__(
         self, k: int, k_vessels: int, obs_scale: float = 10.0, limits: KinematicLimits | None = None, *,
         observe_current: bool = False, vessel_gain: float = 1.0, vessel_influence: float = 2.0,
-        vessel_horizon: float = 8.0, starboard_gain: float = 1.0, min_vessel_clearance: float = 0.05,
+        vessel_horizon: float = 8.0, colregs: bool = True, min_vessel_clearance: float = 0.05,
         **gains: float,
     ) -> None:
         super().__init__(k, obs_scale, limits, **gains)
@@ -67,12 +66,12 @@ class MovingPotentialFieldPolicy(PotentialFieldPolicy):
                             ("min_vessel_clearance", min_vessel_clearance)):
             if not value > 0:
                 raise ValueError(f"{name} must be > 0, got {value!r}")
-        if not (vessel_gain >= 0 and starboard_gain >= 0):
-            raise ValueError(f"vessel_gain and starboard_gain must be >= 0, got {vessel_gain!r}, {starboard_gain!r}")
+        if not vessel_gain >= 0:
+            raise ValueError(f"vessel_gain must be >= 0, got {vessel_gain!r}")
         self.k_vessels = k_vessels
         self.observe_current = bool(observe_current)
         self.vessel_gain, self.vessel_influence = float(vessel_gain), float(vessel_influence)
-        self.vessel_horizon, self.starboard_gain = float(vessel_horizon), float(starboard_gain)
+        self.vessel_horizon, self.colregs = float(vessel_horizon), bool(colregs)
         self.min_vessel_clearance = float(min_vessel_clearance)
 
     @classmethod
@@ -103,10 +102,12 @@ class MovingPotentialFieldPolicy(PotentialFieldPolicy):
         starboard = torch.zeros_like(predicted)
         starboard[..., 1] = -1.0
         away = torch.where((norm > _EPS).unsqueeze(-1), -predicted / norm.clamp_min(_EPS).unsqueeze(-1), starboard)
-        roles = ves.roles(obs[..., 0] * self.limits.max_speed)
-        give_way = (roles == int(Encounter.HEAD_ON)) | (roles == int(Encounter.CROSSING_GIVE_WAY))
-        give_way = give_way & (ves.tcpa > 0) & (ves.tcpa < self.vessel_horizon)
-        push = away + torch.where(give_way.unsqueeze(-1), self.starboard_gain * starboard, 0.0)
+        push = away
+        if self.colregs:
+            roles = ves.roles(obs[..., 0] * self.limits.max_speed)
+            give_way = (roles == int(Encounter.HEAD_ON)) | (roles == int(Encounter.CROSSING_GIVE_WAY))
+            give_way = give_way & (ves.tcpa > 0) & (ves.tcpa < self.vessel_horizon)
+            push = torch.where(give_way.unsqueeze(-1), starboard, away)
         return (mag.unsqueeze(-1) * push).sum(-2)
 
     def _extra_force(self, obs: torch.Tensor, force: torch.Tensor) -> torch.Tensor:
