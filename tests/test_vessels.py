@@ -464,7 +464,8 @@ def test_give_way_needs_the_boat_and_maps_without_them_ignore_it():
     assert not constant.has_give_way
     q, h, w = constant.initial_state()
     boat = (torch.tensor([[4.0, 10.0]]), torch.tensor([0.0]), torch.tensor([[1.0, 0.0]]))
-    assert all(torch.equal(a, b) for a, b in zip(advance(constant, q, h, w, 1.0), advance(constant, q, h, w, 1.0, boat)))
+    with_boat = advance(constant, q, h, w, 1.0, boat)
+    assert all(torch.equal(a, b) for a, b in zip(advance(constant, q, h, w, 1.0), with_boat))
 
 
 def test_env_moves_give_way_vessels_against_each_boats_own_state():

@@ -36,10 +36,11 @@ edges, the goal features: with ``guidance="route"`` these point along the planne
    obstacle ahead is a certain hit, a vessel's is predicted at constant velocities), and failing
    that the one with the smallest ``vessel_horizon / t_v + static_horizon / t_s``.
    ``colregs_weight > 0`` (``checkpoint=vo_colregs``) adds ``colregs_weight * turn / window``
-   for turns to port (``turn > 0``) while a vessel the boat must give way to (rule 15, or one
-   of a head-on pair, rule 14; classified from the slot, ``usv_torchrl.envs.colregs``) is on
-   a course within ``vessel_margin`` of the hull inside ``vessel_horizon``: the boat prefers
-   the starboard side of its velocity obstacle.
+   to turns to port (``turn > 0``; ``window`` is one step's largest turn) while a vessel of a
+   head-on (rule 14) or crossing (rule 15, either role; rule 17(c) forbids the stand-on vessel a
+   port turn too) encounter, classified from the slot (``usv_torchrl.envs.colregs``), has its
+   CPA ahead within ``vessel_horizon`` and inside ``reach + vessel_margin``: the boat prefers
+   the starboard side of its velocity obstacle and does not turn back to port before the CPA.
 4. **Control.** The dead-beat PD of the other baselines turns to the chosen heading (the action
    sets the angular acceleration) and a dead-beat throttle sets the chosen speed.
 
@@ -108,7 +109,7 @@ class VelocityObstaclePolicy(TensorDictModuleBase):
         vessel_margin: clearance kept from a vessel's hull beyond the map's safety radius (m); the
             COLREG metrics count a near miss below 1 m (``EncounterRules.safety_domain``).
         static_margin: clearance kept from obstacles and edges (m).
-        colregs_weight: the port-turn cost while giving way (0: plain VO).
+        colregs_weight: the port-turn cost in head-on and crossing encounters (0: plain VO).
     """
 
     in_keys = ["observation"]
@@ -200,13 +201,15 @@ class VelocityObstaclePolicy(TensorDictModuleBase):
             radius = ves.reach + self.vessel_margin
             rel = w.unsqueeze(-3) - velocity.unsqueeze(-2)  # [*B, C, K, 2]
             t_vessel = disk_time_to_collision(ves.offset.unsqueeze(-3), rel, radius.unsqueeze(-2))
-            t_vessel = torch.where(ves.valid.unsqueeze(-2), t_vessel, math.inf).amin(-1)
             if self.colregs_weight:
                 roles = ves.roles(speed)
-                give_way = (roles == int(Encounter.HEAD_ON)) | (roles == int(Encounter.CROSSING_GIVE_WAY))
-                risk = ves.valid & (ves.dcpa < radius) & (ves.tcpa > 0) & (ves.tcpa < self.vessel_horizon)
-                must = (give_way & risk).any(-1, keepdim=True)  # [*B, 1]
-                penalty = torch.where(must, self.colregs_weight * heading.clamp_min(0.0) / self.window, 0.0)
+                closing = ves.valid & (ves.tcpa > 0) & (ves.tcpa < self.vessel_horizon) & (ves.dcpa < radius)
+                # rules 14, 15, 17(c): no alteration to port for a vessel ahead or crossing, until its CPA
+                no_port = closing & ((roles == int(Encounter.HEAD_ON)) | (roles == int(Encounter.CROSSING_GIVE_WAY))
+                                     | (roles == int(Encounter.CROSSING_STAND_ON)))
+                penalty = torch.where(no_port.any(-1, keepdim=True),
+                                      self.colregs_weight * heading.clamp_min(0.0) / self.window, 0.0)
+            t_vessel = torch.where(ves.valid.unsqueeze(-2), t_vessel, math.inf).amin(-1)
         else:
             t_vessel = torch.full_like(cand_speed, math.inf)
 

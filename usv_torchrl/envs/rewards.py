@@ -21,6 +21,18 @@ but makes the two dense terms impossible to farm:
 - step cost: a small ``-0.1`` per step, so that time spent is never free.
 
 ``sparse`` is the paper's Eq. 4 baseline: -2 on a hit, +5 on arrival, 0 otherwise.
+
+COLREG terms (``COLREG_REWARD_TERMS``, beyond the paper; any reward kind; only on maps with
+vessels, where the env passes their inputs; weights 0 by default, so they change nothing unless
+asked for):
+
+- ``colregs_port_turn``: ``colregs_port_turn_penalty`` per radian of heading change to port
+  (counter-clockwise) in a step that began with a give-way duty (a rule 15 crossing with the
+  vessel on the boat's starboard side, or a rule 14 head-on, with a risk of collision:
+  ``usv_torchrl.envs.vessels.give_way_duty``), where the rules ask for an alteration to starboard;
+- ``vessel_domain``: ``vessel_domain_penalty`` per step that ends with a vessel's hull closer than
+  ``vessel_domain`` (m) to the boat's centre beyond the safety radius (the COLREG metrics' near
+  miss, ``docs/metrics.md``).
 """
 
 from __future__ import annotations
@@ -32,6 +44,8 @@ import torch
 from usv_torchrl.errors import ConfigError
 
 REWARD_TERMS = ("goal", "collision", "distance", "near_obstacle", "heading", "step_cost")
+#: The terms added on maps with vessels (``reward_terms`` holds them only there).
+COLREG_REWARD_TERMS = ("colregs_port_turn", "vessel_domain")
 REWARDS = ("paper", "paper_literal", "sparse")
 
 
@@ -55,6 +69,9 @@ class RewardConfig:
     shaping_gamma: float
     sparse_goal_reward: float
     sparse_collision_penalty: float
+    colregs_port_turn_penalty: float
+    vessel_domain_penalty: float
+    vessel_domain: float
 
     def __post_init__(self) -> None:
         if self.kind not in REWARDS:
@@ -63,6 +80,8 @@ class RewardConfig:
             raise ConfigError(f"shaping_gamma must lie in (0, 1], got {self.shaping_gamma!r}")
         if self.near_obstacle_threshold < 0:
             raise ConfigError(f"near_obstacle_threshold must be >= 0, got {self.near_obstacle_threshold!r}")
+        if not self.vessel_domain >= 0:
+            raise ConfigError(f"vessel_domain must be >= 0, got {self.vessel_domain!r}")
 
 
 def reward_terms(
@@ -75,8 +94,24 @@ def reward_terms(
     cos_goal_bearing: torch.Tensor,
     speed_fraction: torch.Tensor,
     min_clearance: torch.Tensor,
+    port_turn_giving_way: torch.Tensor | None = None,
+    vessel_clearance: torch.Tensor | None = None,
 ) -> dict[str, torch.Tensor]:
-    """The named reward terms for one step of every boat (all inputs and outputs ``[N]``)."""
+    """The named reward terms for one step of every boat (all inputs and outputs ``[N]``).
+
+    With ``port_turn_giving_way`` (the step's heading change to port, rad, where it began with a
+    give-way duty, else 0) and ``vessel_clearance`` (the least hull clearance to a vessel after
+    the step), the ``COLREG_REWARD_TERMS`` follow the others."""
+    terms = _terms(cfg, reached, hit, goal_distance_before, goal_distance, cos_goal_bearing, speed_fraction,
+                   min_clearance)
+    if port_turn_giving_way is not None:
+        terms["colregs_port_turn"] = cfg.colregs_port_turn_penalty * port_turn_giving_way
+        terms["vessel_domain"] = cfg.vessel_domain_penalty * (vessel_clearance < cfg.vessel_domain).to(
+            port_turn_giving_way.dtype)
+    return terms
+
+
+def _terms(cfg, reached, hit, goal_distance_before, goal_distance, cos_goal_bearing, speed_fraction, min_clearance):
     zero = torch.zeros_like(goal_distance)
     reached_f, hit_f = reached.to(zero.dtype), hit.to(zero.dtype)
     if cfg.kind == "sparse":

@@ -19,8 +19,8 @@ from torchrl.envs import EnvBase
 from usv_torchrl.envs.currents import CurrentTensors
 from usv_torchrl.envs.geometry import ObstacleTensors
 from usv_torchrl.envs.kinematics import KinematicLimits, integrate, wrap_angle
-from usv_torchrl.envs.rewards import REWARD_TERMS, RewardConfig, reward_terms
-from usv_torchrl.envs.vessels import VesselTensors, advance, closest_approach, swept_vessel_hits
+from usv_torchrl.envs.rewards import COLREG_REWARD_TERMS, REWARD_TERMS, RewardConfig, reward_terms
+from usv_torchrl.envs.vessels import VesselTensors, advance, closest_approach, give_way_duty, swept_vessel_hits
 from usv_torchrl.errors import ConfigError
 from usv_torchrl.planning.route import Routes
 from usv_torchrl.scenario import Scenario
@@ -102,6 +102,10 @@ class USVEnvConfig:
     shaping_gamma: float = 0.99
     sparse_goal_reward: float = 5.0
     sparse_collision_penalty: float = -2.0
+    # COLREG terms (only on maps with vessels; 0: off; ``usv_torchrl.envs.rewards``)
+    colregs_port_turn_penalty: float = 0.0
+    vessel_domain_penalty: float = 0.0
+    vessel_domain: float = 1.0
     # episode
     max_steps: int = 200
     initial_heading: Any = "goal"  # "goal", a world angle in degrees, or a [lo, hi] range in degrees
@@ -345,6 +349,8 @@ class USVEnv(EnvBase):
             shape=(n,), device=self.device,
         )
         if self._vessels is not None:
+            for k in COLREG_REWARD_TERMS:
+                self.observation_spec["reward_terms", k] = f()
             self.observation_spec["vessel_position"] = Unbounded(shape=(n, self.n_vessels, 2), device=self.device)
             self.observation_spec["vessel_clearance"] = f()
             self.observation_spec["vessel_collision"] = flag()
@@ -564,8 +570,9 @@ class USVEnv(EnvBase):
             "step_count": col(self._steps),
         }
         zero = torch.zeros(n, 1, device=self.device)
+        names = REWARD_TERMS + (COLREG_REWARD_TERMS if self._vessels is not None else ())
         out["reward_terms"] = TensorDict(
-            {k: (col(terms[k]) if terms is not None else zero) for k in REWARD_TERMS}, batch_size=(n,),
+            {k: (col(terms[k]) if terms is not None else zero) for k in names}, batch_size=(n,),
             device=self.device
         )
         return out
@@ -637,10 +644,17 @@ class USVEnv(EnvBase):
         p0 = self._position
         goal = self._goal
         current = None if self._currents is None else self._currents.velocity(p0, self._map_index)
-        boat = None  # what give_way vessels react to: the boat as it is at the start of the step
-        if self._vessels is not None and self._vessels.has_give_way:
+        boat = None  # the boat at the start of the step: what give_way vessels and the COLREG terms judge
+        if self._vessels is not None:
             velocity = self._speed.unsqueeze(-1) * torch.stack((self._heading.cos(), self._heading.sin()), -1)
             boat = (p0, self._heading, velocity if current is None else velocity + current)
+            duty = None  # judged only when its reward term is on (it costs a classification per vessel)
+            if self.reward_cfg.colregs_port_turn_penalty:
+                tables = self._vessel_tables
+                duty = (give_way_duty(p0.unsqueeze(-2), self._heading.unsqueeze(-1), boat[2].unsqueeze(-2),
+                                      self._vessel_position, self._vessel_heading,
+                                      tables.velocity(self._vessel_heading),
+                                      self._vessel_reach(tables, self._map_index)) & tables.valid).any(-1)
         (p1, heading, speed, omega, dpsi, forward) = integrate(
             self.limits, tensordict.get("action"), p0, self._heading, self._speed, self._angular_velocity, current
         )
@@ -657,7 +671,8 @@ class USVEnv(EnvBase):
         if self._vessels is not None:
             q0, tables = self._vessel_position, self._vessel_tables
             self._vessel_position, self._vessel_heading, self._vessel_waypoint = advance(
-                tables, q0, self._vessel_heading, self._vessel_waypoint, self.limits.dt, boat
+                tables, q0, self._vessel_heading, self._vessel_waypoint, self.limits.dt,
+                boat if tables.has_give_way else None,
             )
             reach = self._vessel_reach(tables, self._map_index)
             # A boat that reached the goal stopped there, but the sweep moves it to the goal over the
@@ -677,6 +692,15 @@ class USVEnv(EnvBase):
         # The distance the reward shapes: to the goal, or with guidance the route length to go.
         goal_distance = (goal - p1).norm(dim=-1) if self._routes is None else obs[:, 4] * self.config.obs_scale
         cos_bearing = obs[:, 5]
+        colregs = {}
+        if vessel_hit is not None:
+            zero = torch.zeros_like(dpsi)
+            clearance = torch.full_like(dpsi, math.inf)
+            if self.reward_cfg.vessel_domain_penalty:
+                clearance = self._vessel_clearance(p1, self._vessel_position, self._vessel_tables,
+                                                   self._map_index).amin(-1)
+            colregs = dict(port_turn_giving_way=zero if duty is None else torch.where(duty, dpsi.clamp_min(0.0), 0.0),
+                           vessel_clearance=clearance)
         terms = reward_terms(
             self.reward_cfg,
             reached=reached,
@@ -686,6 +710,7 @@ class USVEnv(EnvBase):
             cos_goal_bearing=cos_bearing,
             speed_fraction=speed / self.limits.max_speed,
             min_clearance=min_clearance,
+            **colregs,
         )
         self._goal_distance = goal_distance
         reward = sum(terms.values())

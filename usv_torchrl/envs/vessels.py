@@ -147,16 +147,27 @@ def give_way_course(
     boat_position, boat_heading, boat_velocity = boat
     base = tables.heading
     base_velocity = tables.speed.unsqueeze(-1) * torch.stack((base.cos(), base.sin()), dim=-1)
-    offset = boat_position.unsqueeze(-2) - position  # the boat seen from each vessel
-    dcpa, tcpa = closest_approach(offset, boat_velocity.unsqueeze(-2) - base_velocity)
-    clearance = offset.norm(dim=-1) - tables.radius
-    risk = ((clearance <= GIVE_WAY_RANGE) & (dcpa < tables.radius + GIVE_WAY_DOMAIN)
-            & (tcpa > 0) & (tcpa <= GIVE_WAY_HORIZON))
-    bearing, course_difference = encounter_angles(position, base, boat_position.unsqueeze(-2),
-                                                  boat_heading.unsqueeze(-1))
-    role = classify_encounter(bearing, course_difference)
-    gives = risk & ((role == int(Encounter.CROSSING_GIVE_WAY)) | (role == int(Encounter.HEAD_ON)))
+    gives = give_way_duty(position, base, base_velocity, boat_position.unsqueeze(-2), boat_heading.unsqueeze(-1),
+                          boat_velocity.unsqueeze(-2), tables.radius)
     return torch.where(gives, base - math.radians(GIVE_WAY_ALTERATION_DEG), base), gives
+
+
+def give_way_duty(
+    own_position: torch.Tensor, own_course: torch.Tensor, own_velocity: torch.Tensor,
+    other_position: torch.Tensor, other_course: torch.Tensor, other_velocity: torch.Tensor, reach: torch.Tensor,
+    domain: float = GIVE_WAY_DOMAIN, horizon: float = GIVE_WAY_HORIZON, detection_range: float = GIVE_WAY_RANGE,
+) -> torch.Tensor:
+    """Whether one must give way to the other (broadcast ``[...]``): a risk of collision (the CPA at
+    the present velocities within ``reach + domain``, ahead within ``horizon``, the other within
+    ``detection_range`` of hull clearance ``|offset| - reach``) in a rule 15 crossing with the other
+    on one's starboard side, or a rule 14 head-on. Positions and velocities ``[..., 2]``, courses
+    (rad) ``[...]``."""
+    offset = other_position - own_position
+    dcpa, tcpa = closest_approach(offset, other_velocity - own_velocity)
+    risk = ((offset.norm(dim=-1) - reach <= detection_range) & (dcpa < reach + domain)
+            & (tcpa > 0) & (tcpa <= horizon))
+    role = classify_encounter(*encounter_angles(own_position, own_course, other_position, other_course))
+    return risk & ((role == int(Encounter.CROSSING_GIVE_WAY)) | (role == int(Encounter.HEAD_ON)))
 
 
 def advance(
