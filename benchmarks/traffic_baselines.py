@@ -7,12 +7,14 @@ Maps: ``generated_suite(maps, seed)`` (the evaluation suite's generator), each w
 ``random_traffic(map, seed=(seed, i), n_vessels=(2, 8), track=planned_path(map))`` (vessels on
 collision courses with the boat's planned route, all five encounter kinds equally likely).
 ``--give-way`` makes every vessel a ``give_way`` one. Each policy runs through
-``usv_torchrl.evaluate.evaluate_suite``; prints one row per policy and the wall time.
+``usv_torchrl.evaluate.evaluate_suite``; prints one row per policy and the wall time, and with
+``--failures`` then each policy's compliant / all encounters by kind and its failures by count.
 """
 
 from __future__ import annotations
 
 import argparse
+import collections
 import dataclasses
 import time
 
@@ -44,6 +46,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--give-way", action="store_true", help="every vessel a give_way vessel")
     ap.add_argument("--policies", nargs="+", default=list(POLICIES))
+    ap.add_argument("--failures", action="store_true", help="print the COLREG failures by kind")
     args = ap.parse_args()
     torch.set_num_threads(1)
     torch.set_grad_enabled(False)
@@ -53,10 +56,13 @@ def main() -> None:
     print("| policy | success | collision | vessel collision | timeout | encounters | compliance | near misses "
           "| median path ratio | s |")
     print("|---|---|---|---|---|---|---|---|---|---|")
+    failures = {}
     for name in args.policies:
         t0 = time.perf_counter()
-        agg = evaluate_suite(name, maps).aggregate
+        result = evaluate_suite(name, maps)
+        agg = result.aggregate
         dt = time.perf_counter() - t0
+        failures[name] = _failures(result.per_map)
 
         def pct(key):
             v = agg.get(key)
@@ -65,6 +71,19 @@ def main() -> None:
         print(f"| {name} | {pct('success_rate')} | {pct('collision_rate')} | {pct('vessel_collision_rate')} "
               f"| {pct('timeout_rate')} | {agg.get('encounters')} | {pct('colregs_compliance_rate')} "
               f"| {pct('near_miss_rate')} | {'-' if ratio is None else f'{ratio:.3f}'} | {dt:.1f} |", flush=True)
+    if args.failures:
+        for name, (kinds, reasons) in failures.items():
+            print(f"{name}: compliant/encounters {kinds}; failures {reasons}")
+
+
+def _failures(per_map) -> tuple[dict, dict]:
+    seen, ok, why = collections.Counter(), collections.Counter(), collections.Counter()
+    for m in per_map:
+        for e in m["encounters"]:
+            seen[e["encounter"]] += 1
+            ok[e["encounter"]] += bool(e["compliant"])
+            why.update(f"{e['encounter']}: {f}" for f in e["failures"])
+    return {k: f"{ok[k]}/{n}" for k, n in sorted(seen.items())}, dict(why.most_common())
 
 
 if __name__ == "__main__":

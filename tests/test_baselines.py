@@ -12,7 +12,7 @@ import shapely
 import torch
 
 from usv_torchrl.controllers.observation import vessel_slots
-from usv_torchrl.controllers.replanning import vessel_capsule
+from usv_torchrl.controllers.replanning import track_capsules, vessel_capsule
 from usv_torchrl.controllers.traffic import TRAFFIC_BUILTINS, traffic_env_options, traffic_policy
 from usv_torchrl.controllers.velocity_obstacle import VelocityObstaclePolicy, disk_time_to_collision
 from usv_torchrl.envs import USVEnv
@@ -119,3 +119,14 @@ def test_vessel_capsule_contains_the_swept_disk():
     true = shapely.LineString([(1, 2), (3, 2)]).buffer(0.7, quad_segs=64)
     assert shape.buffer(1e-9).covers(true)  # (tangent to the true arcs, up to rounding)
     assert shape.area == pytest.approx(true.area, rel=0.02)  # 2 * 1.4 + pi * 0.49
+
+
+def test_track_capsules_leave_out_the_stretch_near_the_goal():
+    # a 10 s track along x from the origin at 1 m/s, sampled every 10/24 s; the goal at (5, 0)
+    # keeps clear of samples within 0.5 + 0.5: those at x = 4.17 ... 5.83 go, leaving [0, 3.75] and [6.25, 10]
+    caps = track_capsules(np.array([0.0, 0.0]), np.array([1.0, 0.0]), 10.0, 0.5, [np.array([5.0, 0.0])], 0.5)
+    shapes = [shapely.Polygon(c.vertices) for c in caps]
+    assert len(shapes) == 2
+    assert [round(s.bounds[0] + 0.5 / math.cos(math.pi / 32), 6) for s in shapes] == [0.0, 6.25]
+    assert [round(s.bounds[2] - 0.5 / math.cos(math.pi / 32), 6) for s in shapes] == [3.75, 10.0]
+    assert not any(s.covers(shapely.Point(5.0, 0.0)) for s in shapes)

@@ -39,8 +39,9 @@ edges, the goal features: with ``guidance="route"`` these point along the planne
    to turns to port (``turn > 0``; ``window`` is one step's largest turn) while a vessel of a
    head-on (rule 14) or crossing (rule 15, either role; rule 17(c) forbids the stand-on vessel a
    port turn too) encounter, classified from the slot (``usv_torchrl.envs.colregs``), has its
-   CPA ahead within ``vessel_horizon`` and inside ``reach + vessel_margin``: the boat prefers
-   the starboard side of its velocity obstacle and does not turn back to port before the CPA.
+   CPA ahead within ``vessel_horizon`` and inside ``reach + vessel_margin + colregs_band``: the
+   boat prefers the starboard side of its velocity obstacle and, the band being wider than the
+   velocity obstacle, does not turn back to port before the CPA.
 4. **Control.** The dead-beat PD of the other baselines turns to the chosen heading (the action
    sets the angular acceleration) and a dead-beat throttle sets the chosen speed.
 
@@ -110,6 +111,7 @@ class VelocityObstaclePolicy(TensorDictModuleBase):
             COLREG metrics count a near miss below 1 m (``EncounterRules.safety_domain``).
         static_margin: clearance kept from obstacles and edges (m).
         colregs_weight: the port-turn cost in head-on and crossing encounters (0: plain VO).
+        colregs_band: how far beyond ``reach + vessel_margin`` a CPA still forbids port turns (m).
     """
 
     in_keys = ["observation"]
@@ -119,7 +121,7 @@ class VelocityObstaclePolicy(TensorDictModuleBase):
         self, k: int, k_vessels: int, obs_scale: float = 10.0, limits: KinematicLimits | None = None, *,
         observe_current: bool = False, n_headings: int = 21, n_speeds: int = 4,
         vessel_horizon: float = 8.0, static_horizon: float = 4.0, vessel_margin: float = 1.0,
-        static_margin: float = 0.1, colregs_weight: float = 0.0,
+        static_margin: float = 0.1, colregs_weight: float = 0.0, colregs_band: float = 2.0,
     ) -> None:
         super().__init__()
         for name, value in (("k", k), ("k_vessels", k_vessels)):
@@ -132,7 +134,7 @@ class VelocityObstaclePolicy(TensorDictModuleBase):
             if not value > 0:
                 raise ValueError(f"{name} must be > 0, got {value!r}")
         for name, value in (("vessel_margin", vessel_margin), ("static_margin", static_margin),
-                            ("colregs_weight", colregs_weight)):
+                            ("colregs_weight", colregs_weight), ("colregs_band", colregs_band)):
             if not value >= 0:
                 raise ValueError(f"{name} must be >= 0, got {value!r}")
         self.k, self.k_vessels, self.obs_scale = k, k_vessels, float(obs_scale)
@@ -141,7 +143,7 @@ class VelocityObstaclePolicy(TensorDictModuleBase):
         self.n_headings, self.n_speeds = n_headings, n_speeds
         self.vessel_horizon, self.static_horizon = float(vessel_horizon), float(static_horizon)
         self.vessel_margin, self.static_margin = float(vessel_margin), float(static_margin)
-        self.colregs_weight = float(colregs_weight)
+        self.colregs_weight, self.colregs_band = float(colregs_weight), float(colregs_band)
         lim = self.limits
         #: the largest heading change of one step (the COLREG cost's unit)
         self.window = min(lim.max_angular_velocity * lim.dt, lim.max_heading_change)
@@ -203,7 +205,10 @@ class VelocityObstaclePolicy(TensorDictModuleBase):
             t_vessel = disk_time_to_collision(ves.offset.unsqueeze(-3), rel, radius.unsqueeze(-2))
             if self.colregs_weight:
                 roles = ves.roles(speed)
-                closing = ves.valid & (ves.tcpa > 0) & (ves.tcpa < self.vessel_horizon) & (ves.dcpa < radius)
+                # (a band wider than the VO's: once the boat has turned clear, the CPA it made must not
+                # be undone by a turn back to port before the vessel has passed)
+                closing = (ves.valid & (ves.tcpa > 0) & (ves.tcpa < self.vessel_horizon)
+                           & (ves.dcpa < radius + self.colregs_band))
                 # rules 14, 15, 17(c): no alteration to port for a vessel ahead or crossing, until its CPA
                 no_port = closing & ((roles == int(Encounter.HEAD_ON)) | (roles == int(Encounter.CROSSING_GIVE_WAY))
                                      | (roles == int(Encounter.CROSSING_STAND_ON)))
