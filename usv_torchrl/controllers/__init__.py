@@ -4,10 +4,21 @@ prior, the demonstrator).
 
 ``PotentialFieldPolicy`` (APF) reads the observation layout of ``USVEnv`` (``OBSERVATION_FIELDS``);
 ``PathFollowerPolicy`` tracks the planned routes of ``usv_torchrl.planning.route`` by pure pursuit.
-Both scale their actions to the env's ``KinematicLimits``.
+For water with moving vessels (``usv_torchrl.controllers.traffic``, ``docs/baselines.md``):
+``VelocityObstaclePolicy`` (velocity obstacles over the dynamic window), ``MovingPotentialFieldPolicy``
+(the APF with vessels as predicted repulsors) and ``ReplanningPathFollower`` (the tracker,
+re-planning round the vessels' predicted tracks). All scale their actions to the env's
+``KinematicLimits``.
 """
 
+from usv_torchrl.controllers.moving_potential_field import MovingPotentialFieldPolicy
 from usv_torchrl.controllers.path_follower import PathFollowerPolicy
 from usv_torchrl.controllers.potential_field import ROUTE_GUIDED_GAINS, PotentialFieldPolicy
+from usv_torchrl.controllers.replanning import ReplanningPathFollower
+from usv_torchrl.controllers.traffic import TRAFFIC_BUILTINS
+from usv_torchrl.controllers.velocity_obstacle import VelocityObstaclePolicy
 
-__all__ = ["PathFollowerPolicy", "PotentialFieldPolicy", "ROUTE_GUIDED_GAINS"]
+__all__ = [
+    "MovingPotentialFieldPolicy", "PathFollowerPolicy", "PotentialFieldPolicy", "ROUTE_GUIDED_GAINS",
+    "ReplanningPathFollower", "TRAFFIC_BUILTINS", "VelocityObstaclePolicy",
+]
