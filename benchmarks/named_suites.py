@@ -5,7 +5,8 @@
 
 Rows: each suite (``conf/suite/<name>.yaml``, read as ``python -m usv_torchrl.evaluate suite=<name>``
 reads it) x each policy: the built-in planners ``shortest_path`` (the reference, no boat),
-``apf``, ``apf_route``, ``path_follower``, then every ``--checkpoint`` (default
+``apf``, ``apf_route``, ``path_follower``, the traffic baselines ``vo``, ``vo_colregs``,
+``apf_moving``, ``path_follower_replan``, then every ``--checkpoint`` (default
 ``models/generalist.pt``). Columns: success, collision, near-miss and COLREG-compliance rates
 (``docs/metrics.md``; ``-`` where the maps have no vessels or the policy simulates no boat),
 median path / shortest path, and the seconds each evaluation took (maps built once per suite,
@@ -25,12 +26,13 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from usv_torchrl.controllers.traffic import TRAFFIC_BUILTINS  # noqa: E402
 from usv_torchrl.evaluate import BUILTIN_POLICIES, evaluate_suite  # noqa: E402
 from usv_torchrl.evaluation.suite import suite_maps  # noqa: E402
 from usv_torchrl.resources import conf_dir  # noqa: E402
 
 SUITES = ("imazu", "traffic", "currents")
-BUILTINS = ("shortest_path", "apf", "apf_route", "path_follower")
+BUILTINS = ("shortest_path", "apf", "apf_route", "path_follower", *TRAFFIC_BUILTINS)
 
 
 def _pct(x) -> str:
