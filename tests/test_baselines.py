@@ -130,3 +130,31 @@ def test_track_capsules_leave_out_the_stretch_near_the_goal():
     assert [round(s.bounds[0] + 0.5 / math.cos(math.pi / 32), 6) for s in shapes] == [0.0, 6.25]
     assert [round(s.bounds[2] - 0.5 / math.cos(math.pi / 32), 6) for s in shapes] == [3.75, 10.0]
     assert not any(s.covers(shapely.Point(5.0, 0.0)) for s in shapes)
+
+
+def test_apf_moving_without_vessels_is_the_route_guided_field():
+    from usv_torchrl.controllers import MovingPotentialFieldPolicy, PotentialFieldPolicy
+    from usv_torchrl.controllers.potential_field import ROUTE_GUIDED_GAINS
+
+    env = make_suite_env([EMPTY], traffic_env_options("apf_moving", default_env_options()))
+    td = env.reset()
+    moving = MovingPotentialFieldPolicy.from_env(env, **ROUTE_GUIDED_GAINS)
+    plain = PotentialFieldPolicy(env.k, env.config.obs_scale, env.limits, **ROUTE_GUIDED_GAINS)
+    for _ in range(10):
+        obs = td["observation"]
+        assert torch.allclose(moving.actions(obs), plain.actions(obs[:, : plain.observation_dim]), atol=1e-6)
+        td = env.step(moving(td))["next"]
+    assert moving.observation_dim == plain.observation_dim + 7 * 8
+
+
+def test_replanner_plans_only_for_boats_at_risk_and_starts_over_with_each_episode():
+    env = make_suite_env([HEAD_ON, EMPTY], traffic_env_options("path_follower_replan", default_env_options()))
+    policy = traffic_policy("path_follower_replan", env)
+    td = env.reset()
+    for _ in range(6):
+        td = env.step(policy(td))["next"]
+    # the head-on boat has re-planned (every 3 steps at most), the boat on the empty map never
+    assert 1 <= policy.n_replans <= 2 and policy._replanned.tolist() == [True, False]
+    td = env.reset()
+    policy(td)
+    assert policy._replanned.tolist() == [False, False]
