@@ -24,7 +24,10 @@ re-plan found nothing acceptable, it keeps its plan at the lowest speed, to let 
 Cost: a shortest-path query (``usv_torchrl.planning.route.planned_path``, shapely + networkx,
 ~20 ms) per boat that needs one, at most every ``replan_every`` steps per boat. The queries are
 the one part not batched in torch: a graph search is sequential, and only boats with a risky
-vessel make one. The tracking, the risk test and the reset logic are batched over boats. A boat
+vessel make one. The tracking, the risk test and the reset logic are batched over boats; after
+a step with re-plans the per-boat route tensors are rebuilt from the plans of all ``N`` boats
+(``Routes``: a Python pass over ``N`` small arrays, fine for suites, not for N = 8192 training).
+Re-planned maps also go through ``planned_path``'s cache (8192 entries). A boat
 whose re-planning fails (the capsules close the water) keeps its plan. When an episode starts
 over (``step_count == 0``) the boat goes back to its map's static plan.
 
