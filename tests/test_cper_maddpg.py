@@ -14,7 +14,7 @@ from usv_torchrl.algorithms.cper_maddpg import (
 )
 from usv_torchrl.training.factories import load_config, load_scenario, make_environment
 
-from conftest import TINY_RUN
+from conftest import TINY_RUN_NO_DEMOS as TINY_RUN
 
 TINY = [*TINY_RUN, "episodes=8", "eval.interval_episodes=4", "logger=none"]
 

@@ -12,7 +12,7 @@ from usv_torchrl.algorithms.dqn import ACTION_INDEX, DQNAlgorithm, action_grid
 from usv_torchrl.train import train
 from usv_torchrl.training.factories import load_config, load_scenario, make_environment
 
-from conftest import TINY_RUN
+from conftest import TINY_RUN_NO_DEMOS as TINY_RUN
 
 # DQN has no actor network: its schema has no algo.actor_hidden.
 TINY = [*(o for o in TINY_RUN if not o.startswith("algo.actor_hidden=")),

@@ -8,6 +8,7 @@ import pytest
 import torch
 
 from usv_torchrl.envs import USVEnv
+from usv_torchrl.errors import ConfigError
 from usv_torchrl.scenario import Circle, Scenario, ScenarioError
 from usv_torchrl.train import train
 from usv_torchrl.training.checkpoint import ACTOR_FORMAT, export_actor, load_checkpoint
@@ -149,6 +150,7 @@ def test_imitation_fills_the_buffer_with_labelled_demonstrations_and_learns_from
     cfg = load_config(overrides=[
         "algo.imitation.enabled=true", "algo.imitation.demo_frames=128", "algo.imitation.pretrain_updates=3",
         "episodes=4", "eval.interval_episodes=100", f"run_dir={tmp_path}", *TINY, "algo.warmup_frames=0",
+        "algo.imitation.demo_frames=128",
     ])
     from usv_torchrl.algorithms import make_algorithm
     from usv_torchrl.training.factories import make_environment
@@ -226,3 +228,29 @@ def test_random_start_and_goal_pairs_through_the_config():
     assert len(starts) == 6 and (1.0, 1.0) not in starts
     for s in pool:  # the generator keeps them at least half the diagonal apart
         assert ((s.start[0] - s.goal[0]) ** 2 + (s.start[1] - s.goal[1]) ** 2) ** 0.5 >= 0.5 * (2 * 20.0**2) ** 0.5
+
+
+def test_the_ddpg_family_starts_from_demonstrations_and_td3_takes_them_too():
+    from usv_torchrl.algorithms import make_algorithm
+    from usv_torchrl.training.factories import make_environment
+
+    default, original, generalist = (load_config(overrides=o) for o in ([], ["algo=ddpg"], ["algo=generalist"]))
+    assert (default.algo.warmup_frames, default.algo.imitation.demo_frames) == (0, 4000)
+    assert not default.algo.imitation.enabled  # demonstrations alone: no labels, no cloning term
+    assert (original.algo.warmup_frames, original.algo.imitation.demo_frames) == (2000, 0)  # the paper's baseline
+    assert generalist.algo.imitation.demo_frames == 0  # the residual actor starts from its controller
+    for family in ("ddpg", "td3"):
+        cfg = load_config(overrides=[*TINY, f"algo.family={family}", "algo.imitation.demo_frames=64",
+                                     "algo.warmup_frames=0"])
+        scenario = load_scenario(cfg)
+        envs = [make_environment(cfg, scenario, direction=d) for d in ("forward", "backward")]
+        algo = make_algorithm(cfg, envs)
+        assert algo.collector_policy(0) is algo.policy  # nothing labels the collected states
+        assert algo.pretrain() == {"demo_frames": 64.0}  # 2 envs x 4 boats x 8 steps
+        assert len(algo.buffer) == 64
+        sample = algo.buffer.sample()
+        assert "expert_action" not in sample.keys()
+        assert sample["direction"].unique().numel() == 2  # both directions are demonstrated
+    with pytest.raises(ConfigError, match=r"algo.imitation.enabled .* is DDPG's"):
+        cfg = load_config(overrides=[*TINY, "algo=td3", "algo.imitation.enabled=true", "algo.warmup_frames=0"])
+        make_algorithm(cfg, [make_environment(cfg, load_scenario(cfg), direction="forward")])

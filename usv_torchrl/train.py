@@ -65,13 +65,13 @@ def train(cfg: DictConfig) -> dict[str, Any]:
                      evaluation.env_options)
     if run.resumed_from is not None:
         parts.restore(run.resumed_from)
-    else:
+    counters.start_clock()  # the demonstrations' minutes count as the run's
+    if run.resumed_from is None:
         log_scalars(logger, "pretrain", algorithm.pretrain(), step=0)  # e.g. demonstrations
 
     # Main loop: collect, store, the updates that are due, log, evaluate and checkpoint when due
     iterators = [iter(c) for c in collectors]
     frames_per_batch = len(envs) * int(cfg.env.num_envs) * int(cfg.env.steps_per_batch)
-    counters.start_clock()
     with progress_bar(cfg, counters) as bar, checkpoint_on_stop(parts) as stop:
         while schedule.running(counters):
             learning = schedule.learning(counters)

@@ -15,6 +15,9 @@ algo:
   collectors: 1
   n_steps: 1  # TD(0) and a plain critic: the original DDPG
   critic_layer_norm: false
+  warmup_frames: 2000  # random warm-up, no demonstrations
+  imitation:
+    demo_frames: 0
   noise:
     schedule: constant
     scale: 0.2

@@ -21,7 +21,7 @@ from torchrl.data import Bounded
 from usv_torchrl.agents import build_ddpg_agent
 from usv_torchrl.agents.residual import ResidualActor, build_residual_actor
 from usv_torchrl.algorithms.base import ActionNoiseMixin, ActorCriticAlgoConfig, Algorithm, NoiseConfig
-from usv_torchrl.algorithms.imitation import EXPERT_KEY, Imitation, ImitationConfig
+from usv_torchrl.algorithms.imitation import EXPERT_KEY, Demonstrator, Imitation, ImitationConfig
 from usv_torchrl.algorithms.loss import (
     build_loss_forward,
     build_loss_module,
@@ -83,9 +83,15 @@ class DDPGAlgoConfig(ActorCriticAlgoConfig):
     # seed and left the backward boat unlearnt on another: RESULTS.md "A learner that drives").
     noise: NoiseConfig = field(default_factory=lambda: NoiseConfig(decay_steps=200.0))
 
+    # The buffer starts with 4000 transitions of the planner + tracker (about 130 episodes, not
+    # counted in ``frames``) instead of 2000 random frames: with random warm-up the learner often
+    # never found the goal on dense maps (RESULTS.md "A learner that drives"). Learning stays
+    # DDPG's: the demonstrations are transitions like any other, the actor learns from the critic.
+    warmup_frames: int = 0
+    imitation: ImitationConfig = field(default_factory=lambda: ImitationConfig(demo_frames=4000))
+
     ADDED_LATER: ClassVar[dict[str, Any]] = {"n_steps": 1, "critic_layer_norm": False}
     td3: TD3Config = field(default_factory=TD3Config)
-    imitation: ImitationConfig = field(default_factory=ImitationConfig)
     residual: ResidualConfig = field(default_factory=ResidualConfig)
     # Cost of one gradient update (issue 12, BENCHMARKS.md); the defaults give bitwise TorchRL's own results.
     optimizer_impl: str = "foreach"  # foreach (bitwise = for_loop) | for_loop | fused (faster, other rounding)
@@ -143,6 +149,19 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
 
     def collector_policy(self, i: int):
         return self.policy
+
+    def pretrain(self) -> dict[str, float]:
+        """``algo.imitation.demo_frames`` demonstrator transitions into the buffer (none: nothing)."""
+        frames = int(self.config.imitation.demo_frames)
+        if frames <= 0:
+            return {}
+        demos = self.demonstrator().demonstrations(self.envs, frames, self.buffer_keys)
+        self.store(demos)
+        return {"demo_frames": float(sum(d.numel() for d in demos))}
+
+    def demonstrator(self) -> Demonstrator:
+        """The planner + tracker of the training maps (``algo.imitation``'s margin and lookahead)."""
+        return Demonstrator(self.config.imitation, self.envs)
 
     def store(self, batches) -> None:
         """The collectors' ``[N, T]`` batches into the buffer, as n-step transitions if ``algo.n_steps > 1``."""
@@ -211,21 +230,21 @@ class DDPGAlgorithm(OffPolicyActorCritic):
             self.imitation = Imitation(config.imitation, self.envs, self.actor)
             self.buffer_keys = (*self.buffer_keys, EXPERT_KEY)
 
+    def demonstrator(self) -> Demonstrator:
+        return super().demonstrator() if self.imitation is None else self.imitation.demonstrator
+
     def collector_policy(self, i: int):
         if self.imitation is None:
             return self.policy
         return self.imitation.collector_policy(i, self.policy)
 
     def pretrain(self) -> dict[str, float]:
-        """With imitation: fill the buffer with demonstrations and learn from them first."""
+        """The demonstrations (the family's :meth:`OffPolicyActorCritic.pretrain`), then with
+        imitation ``algo.imitation.pretrain_updates`` behaviour-cloning updates on them."""
+        metrics = super().pretrain()
         if self.imitation is None:
-            return {}
+            return metrics
         im = self.config.imitation
-        metrics: dict[str, float] = {}
-        if int(im.demo_frames) > 0:
-            demos = self.imitation.demonstrations(self.envs, int(im.demo_frames), self.buffer_keys)
-            self.store(demos)
-            metrics["demo_frames"] = float(sum(d.numel() for d in demos))
         for _ in range(int(im.pretrain_updates) if self.ready() else 0):
             sample = self.buffer.sample()
             metrics.update(update_step(

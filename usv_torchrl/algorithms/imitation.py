@@ -1,12 +1,16 @@
 """Learning from a demonstrator: DAgger-style labels and a behaviour-cloning term for DDPG.
 
-The demonstrator is the classical stack of ``usv_torchrl.controllers.path_follower`` (shortest path
-on the grown map + pure pursuit), which knows the whole training map. It is used three ways:
+The demonstrator (:class:`Demonstrator`) is the classical stack of
+``usv_torchrl.controllers.path_follower`` (shortest path on the grown map + pure pursuit), which
+knows the whole training map. It is used three ways:
 
-1. demonstrations: before training, its (noise-perturbed) rollouts fill the replay buffer, each
-   transition labelled with its clean action (noise injection widens the states it covers);
-2. labels: every state the collectors visit during training gets the demonstrator's action under
-   ``"expert_action"`` (DAgger: the learner's own states, the expert's answers);
+1. demonstrations (``algo.imitation.demo_frames``, any DDPG-family learner, with or without the
+   rest): before training, its (noise-perturbed) rollouts fill the replay buffer in place of the
+   random warm-up, rewards and all (DDPGfD, Vecerik et al. 2017: demonstrations in a prioritized
+   buffer, learnt from by the critic like any transition; noise injection widens the states they
+   cover). Alone, this is still plain DDPG/TD3: the actor learns from the critic only;
+2. labels (``algo.imitation.enabled``): every state the collectors visit during training gets the
+   demonstrator's action under ``"expert_action"`` (DAgger: the learner's own states, the expert's answers);
 3. the actor loss: ``rl_weight * (-Q(s, pi(s)) / mean|Q|) + bc_weight * |pi(s) - a_expert|^2``
    (the normalised form of TD3+BC, Fujimoto & Gu 2021), on every sampled batch.
 
@@ -32,15 +36,17 @@ EXPERT_KEY = "expert_action"
 
 @dataclass
 class ImitationConfig:
-    """``algo.imitation`` of the DDPG family (the generalist): the planner + tracker of
-    ``usv_torchrl.controllers.path_follower`` labels every state the boats visit with its action
-    (DAgger-style labels), and the actor loss adds a behaviour-cloning term (TD3+BC-style:
+    """``algo.imitation`` of the DDPG family. ``demo_frames`` alone: the planner + tracker of
+    ``usv_torchrl.controllers.path_follower`` sails that many transitions into the buffer before
+    training (the improved DDPG default: 4000, in place of the random warm-up). ``enabled`` adds
+    the rest (DDPG only): it labels every state the boats visit with its action (DAgger-style
+    labels), and the actor loss adds a behaviour-cloning term (TD3+BC-style:
     ``rl_weight * (-Q / mean|Q|) + bc_weight * |pi(s) - a_expert|^2``). Training maps only: the
     actor itself sees nothing but its observation, so it plans alone on maps it never saw.
     """
 
     enabled: bool = False
-    demo_frames: int = 0  # demonstrator transitions put into the buffer before training
+    demo_frames: int = 0  # demonstrator transitions put into the buffer before training (not in `frames`)
     demo_noise: float = 0.3  # std of the Gaussian noise on the executed demo actions (labels stay clean)
     pretrain_updates: int = 0  # updates on the demonstrations (BC + critic TD) before training
     bc_weight: float = 1.0
@@ -67,25 +73,19 @@ class NoisyExpert(TensorDictModuleBase):
         return td
 
 
-class Imitation:
-    """The demonstrator of a run's training maps, and the imitation-regularised actor loss."""
+class Demonstrator:
+    """The planner + tracker of a run's training maps: labels states, and sails demonstrations."""
 
-    def __init__(self, imitation_cfg: ImitationConfig, envs: list[USVEnv], actor) -> None:
+    def __init__(self, imitation_cfg: ImitationConfig, envs: list[USVEnv]) -> None:
         self.cfg = imitation_cfg
-        self.actor = actor
-        if float(imitation_cfg.bc_weight) < 0 or float(imitation_cfg.rl_weight) < 0:
-            raise ConfigError("algo.imitation.bc_weight and rl_weight must be >= 0")
+        if int(imitation_cfg.demo_frames) < 0:
+            raise ConfigError(f"algo.imitation.demo_frames must be >= 0, got {imitation_cfg.demo_frames!r}")
         # Every env of a run holds the same maps (one pool): plan them once.
         self.paths = planned_paths(envs[0].scenarios, margin=float(imitation_cfg.margin))
-        self.labellers = [self.labeller(env) for env in envs]
 
     def labeller(self, env: USVEnv) -> PathFollowerPolicy:
         return PathFollowerPolicy.from_env(env, paths=self.paths, lookahead=float(self.cfg.lookahead),
                                            out_key=EXPERT_KEY)
-
-    def collector_policy(self, i: int, policy: TensorDictModuleBase) -> TensorDictSequential:
-        """Collector ``i``'s policy: label the state with the expert's action, then act with ``policy``."""
-        return TensorDictSequential(self.labellers[i], policy)
 
     @torch.no_grad()
     def demonstrations(self, envs: list[USVEnv], frames: int, keys) -> list[TensorDict]:
@@ -102,6 +102,23 @@ class Imitation:
             td = demo_env.rollout(steps, policy, break_when_any_done=False)
             out.append(td.select(*keys, strict=False))
         return out
+
+
+class Imitation:
+    """The demonstrator's labels on the collected states, and the imitation-regularised actor loss."""
+
+    def __init__(self, imitation_cfg: ImitationConfig, envs: list[USVEnv], actor,
+                 demonstrator: Demonstrator | None = None) -> None:
+        self.cfg = imitation_cfg
+        self.actor = actor
+        if float(imitation_cfg.bc_weight) < 0 or float(imitation_cfg.rl_weight) < 0:
+            raise ConfigError("algo.imitation.bc_weight and rl_weight must be >= 0")
+        self.demonstrator = demonstrator or Demonstrator(imitation_cfg, envs)
+        self.labellers = [self.demonstrator.labeller(env) for env in envs]
+
+    def collector_policy(self, i: int, policy: TensorDictModuleBase) -> TensorDictSequential:
+        """Collector ``i``'s policy: label the state with the expert's action, then act with ``policy``."""
+        return TensorDictSequential(self.labellers[i], policy)
 
     def actor_loss(self, loss_td: TensorDictBase, batch: TensorDictBase,
                    rl_weight: float | None = None) -> torch.Tensor:

@@ -70,6 +70,9 @@ class TD3Algorithm(OffPolicyActorCritic):
         self.actor_opt = build_adam(actor_params, config.actor_lr, wd, impl)
         self.critic_opt = build_adam(critic_params, config.critic_lr, wd, impl)
         self.loss_forward = build_loss_forward(self.loss, config.compile)
+        if config.imitation.enabled:
+            raise ConfigError("algo.imitation.enabled (labels and the behaviour-cloning term) is DDPG's "
+                              "(algo.family=ddpg); TD3 takes the demonstrations alone (algo.imitation.demo_frames)")
         self.policy_delay = int(td3.policy_delay)
         if self.policy_delay < 1:
             raise ConfigError(f"algo.td3.policy_delay must be >= 1, got {self.policy_delay}")
