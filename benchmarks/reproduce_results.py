@@ -41,10 +41,20 @@ from usv_torchrl.report import build_report  # noqa: E402
 EXPERIMENTS = ("table4", "cper", "noise_tau", "obstacles", "map_sizes", "ablations")
 
 
+#: What every experiment leaves out of its runs' subdir names (``conf/experiment/*.yaml``).
+SUBDIR_EXCLUDES = ("experiment", "resume", "progress", "threads")
+
+
 def train_command(experiment: str, seeds: list[int], out: Path, jobs: int, overrides: list[str]) -> list[str]:
-    """The multirun of ``experiment`` over ``seeds`` into ``out`` (its ``hydra.sweep.dir``)."""
+    """The multirun of ``experiment`` over ``seeds`` into ``out`` (its ``hydra.sweep.dir``).
+
+    The overrides common to every run stay out of the subdir names (they would only repeat, and a
+    name over 255 bytes cannot be created): each subdir names what the experiment sweeps."""
+    common = [o.split("=", 1)[0].lstrip("+~") for o in overrides]
+    excludes = ",".join(dict.fromkeys([*SUBDIR_EXCLUDES, *common]))
     cmd = [sys.executable, "-m", "usv_torchrl.train", "-m", f"+experiment={experiment}",
-           "seed=" + ",".join(str(s) for s in seeds), f"hydra.sweep.dir={out}", "threads=1", "progress=false"]
+           "seed=" + ",".join(str(s) for s in seeds), f"hydra.sweep.dir={out}", "threads=1", "progress=false",
+           f"hydra.job.config.override_dirname.exclude_keys=[{excludes}]"]
     if jobs > 1:
         cmd += ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={jobs}"]
     return cmd + list(overrides)

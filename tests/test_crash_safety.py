@@ -33,7 +33,8 @@ CLI_ENV = os.environ | {"CI": "true", "OMP_NUM_THREADS": "1"}
 # uninterrupted one row for row; 4096 transitions hold the run's ~300 (none is overwritten) in a
 # 1 MB checkpoint instead of the default 200000's 60 MB.
 RUN = [*TINY_RUN, "scenario=paper_20x20", "episodes=25", "eval.interval_episodes=5",
-       "checkpoint.interval_episodes=3", "checkpoint.save_buffer=true", "algo.buffer_size=4096"]
+       "checkpoint.interval_episodes=3", "checkpoint.save_buffer=true", "algo.buffer_size=4096",
+       "algo.imitation.demo_frames=0"]  # random warm-up only: the episode counts below assume it
 WALL_CLOCK = "wall_time"  # the only column allowed to differ between two runs of one seed
 POLL_S = 0.002
 TIMEOUT_S = 90  # per wait; a run takes about 10 s on a loaded core

@@ -28,6 +28,8 @@ def test_every_experiment_of_the_results_has_a_command(tmp_path, capsys):
         assert {"seed=3,4", f"hydra.sweep.dir={tmp_path / name}", "hydra/launcher=joblib",
                 "hydra.launcher.n_jobs=2", "threads=1"} <= set(cmd)
         assert cmd[-1] == "frames=500"  # the user's overrides come last, so they win
+        # ... and stay out of the run directories' names (common to every run)
+        assert "hydra.job.config.override_dirname.exclude_keys=[experiment,resume,progress,threads,frames]" in cmd
         assert " ".join(cmd) in printed
     assert not any(tmp_path.iterdir())  # a dry run writes nothing
     assert "hydra/launcher=joblib" not in reproduce.train_command("table4", [0], tmp_path, 1, [])
@@ -42,6 +44,9 @@ def test_an_experiment_is_trained_reported_and_not_run_twice(tmp_path, capsys):
     rows = [line for line in first.splitlines() if line.startswith("| Improved DDPG")]
     assert [r.split(" | ")[0] for r in rows] == ["| Improved DDPG", "| Improved DDPG (noise 0.2, tau 0.009)"]
     assert all(r.split(" | ")[2] == "1" for r in rows)  # one seed each
+    runs = sorted(p.name for p in (tmp_path / "noise_tau").iterdir() if p.is_dir() and p.name != "report")
+    assert runs == ["algo=improved_ddpg,scenario=paper_20x20,seed=0",
+                    "algo=improved_ddpg_paper,scenario=paper_20x20,seed=0"]  # what the experiment sweeps
     report = tmp_path / "noise_tau" / "report" / "report.md"
     assert f"report: {report}" in first
     mtime = report.stat().st_mtime_ns

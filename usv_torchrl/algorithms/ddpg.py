@@ -153,7 +153,9 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
     def pretrain(self) -> dict[str, float]:
         """``algo.imitation.demo_frames`` demonstrator transitions into the buffer (none: nothing)."""
         frames = int(self.config.imitation.demo_frames)
-        if frames <= 0:
+        if frames < 0:
+            raise ConfigError(f"algo.imitation.demo_frames must be >= 0, got {frames}")
+        if frames == 0:
             return {}
         demos = self.demonstrator().demonstrations(self.envs, frames, self.buffer_keys)
         self.store(demos)

@@ -78,8 +78,6 @@ class Demonstrator:
 
     def __init__(self, imitation_cfg: ImitationConfig, envs: list[USVEnv]) -> None:
         self.cfg = imitation_cfg
-        if int(imitation_cfg.demo_frames) < 0:
-            raise ConfigError(f"algo.imitation.demo_frames must be >= 0, got {imitation_cfg.demo_frames!r}")
         # Every env of a run holds the same maps (one pool): plan them once.
         self.paths = planned_paths(envs[0].scenarios, margin=float(imitation_cfg.margin))
 
