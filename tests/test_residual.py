@@ -37,9 +37,11 @@ def test_starts_as_the_potential_field_and_stays_in_bounds():
 
 
 def test_gradient_reaches_the_correction_when_the_prior_is_on_the_bound():
+    torch.manual_seed(0)  # the rollout's random actions and the weights: the same draws under any test order
     obs, env = _obs()
     actor = build_residual_actor(env.observation_dim, 8, 10.0, LIMITS, hidden=(16,), scale=2.0)
-    actor.net[-1].bias.data.fill_(5.0)  # prior + 2 * tanh(5) > 1 on the throttle: clipped
+    # prior + 2 * tanh(6 + w.h) > 1 on the throttle (not so far into tanh that its own gradient is 0): clipped
+    actor.net[-1].bias.data.fill_(6.0)
     td = actor(TensorDict({"observation": obs}, [obs.shape[0]]))
     assert (td["action"][:, 1] == 1.0).all()
     td["action"].sum().backward()
