@@ -29,20 +29,16 @@ from collections.abc import Sequence
 import numpy as np
 
 from usv_torchrl.scenario.schema import Current, Scenario, Vortex
+from usv_torchrl.scenario.tracks import DECIMALS, rounded, track_of, track_point
 
 __all__ = ["MAX_CURRENT_RATIO", "random_current"]
 
 #: Fastest current the generator makes, as a multiple of the boat's top speed.
 MAX_CURRENT_RATIO = 0.6
-_DECIMALS = 3
-
-
-def _round(x: float) -> float:
-    return round(float(x), _DECIMALS)
 
 
 def _toward_zero(x: float) -> float:
-    scale = 10.0**_DECIMALS
+    scale = 10.0**DECIMALS
     return math.trunc(float(x) * scale) / scale
 
 
@@ -68,16 +64,6 @@ def _count(value, name: str) -> tuple[int, int]:
     if not 1 <= lo <= hi:
         raise ValueError(f"{name} must satisfy 1 <= lo <= hi, got {value!r}")
     return lo, hi
-
-
-def _track_point(track: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:
-    """The point at arc length ``s`` along polyline ``track [P, 2]`` and the unit direction there."""
-    seg = np.diff(track, axis=0)
-    lengths = np.hypot(seg[:, 0], seg[:, 1])
-    ends = np.cumsum(lengths)
-    i = min(int(np.searchsorted(ends, s, side="left")), len(seg) - 1)
-    direction = seg[i] / lengths[i]
-    return track[i] + (s - (ends[i] - lengths[i])) * direction, direction
 
 
 def random_current(
@@ -111,10 +97,7 @@ def random_current(
     along_lo, along_hi = _range(along, "along", 0.0, 1.0)
     if not (isinstance(offset, numbers.Real) and math.isfinite(offset) and offset >= 0):
         raise ValueError(f"offset must be a finite number >= 0, got {offset!r}")
-    path = np.asarray(track if track is not None else [scenario.start, scenario.goal], dtype=float)
-    if path.ndim != 2 or path.shape[1] != 2 or len(path) < 2:
-        raise ValueError(f"track must be a list of >= 2 [x, y] points, got shape {path.shape}")
-    length = float(np.hypot(*np.diff(path, axis=0).T).sum())
+    path, length = track_of(scenario, track)
 
     rng = np.random.default_rng(seed)
     n = int(rng.integers(lo_n, hi_n + 1))
@@ -124,11 +107,11 @@ def random_current(
     peaks = (budget - drift) * rng.dirichlet(np.ones(n))
     vortices = []
     for peak in peaks:
-        radius = _round(rng.uniform(r_lo, r_hi))
-        centre, direction = _track_point(path, rng.uniform(along_lo, along_hi) * length)
+        radius = rounded(rng.uniform(r_lo, r_hi))
+        centre, direction = track_point(path, rng.uniform(along_lo, along_hi) * length)
         centre = centre + rng.uniform(-offset, offset) * radius * np.array([-direction[1], direction[0]])
         sense = 1.0 if rng.random() < 0.5 else -1.0
-        vortices.append(Vortex(center=(_round(centre[0]), _round(centre[1])),
+        vortices.append(Vortex(center=(rounded(centre[0]), rounded(centre[1])),
                                strength=_toward_zero(sense * 2.0 * math.pi * radius * peak), radius=radius))
     uniform = (_toward_zero(drift * math.cos(drift_angle)), _toward_zero(drift * math.sin(drift_angle)))
     out = dataclasses.replace(scenario, current=Current(uniform=uniform, vortices=tuple(vortices)))

@@ -40,6 +40,7 @@ import numpy as np
 
 from usv_torchrl.scenario.generator import GenerationError
 from usv_torchrl.scenario.schema import Scenario, ScenarioError, Vessel
+from usv_torchrl.scenario.tracks import rounded, track_of, track_point
 
 __all__ = ["ENCOUNTER_KINDS", "random_traffic"]
 
@@ -49,24 +50,6 @@ ENCOUNTER_KINDS = ("head_on", "crossing_starboard", "crossing_port", "overtaking
 #: the course bounds above keep the encounter in its rule.
 MAX_CROSSING_SPEED_RATIO = 1.4
 _DRAWS_PER_VESSEL = 50
-_DECIMALS = 3
-
-
-def _round(x: float) -> float:
-    return round(float(x), _DECIMALS)
-
-
-def _track_point(track: np.ndarray, s: float) -> tuple[np.ndarray, float]:
-    """The point at arc length ``s`` along polyline ``track [P, 2]`` and the course there (rad)."""
-    seg = np.diff(track, axis=0)
-    lengths = np.hypot(seg[:, 0], seg[:, 1])
-    i = int(np.searchsorted(np.cumsum(lengths), s, side="left"))
-    i = min(i, len(seg) - 1)
-    into = s - (np.cumsum(lengths)[i] - lengths[i])
-    direction = seg[i] / lengths[i]
-    return track[i] + into * direction, math.atan2(direction[1], direction[0])
-
-
 def _course_and_speed(rng: np.random.Generator, kind: str, speed_range, boat_speed: float) -> tuple[float, float]:
     """The vessel's course relative to the boat's (deg) and its speed, for encounter ``kind``."""
     if kind == "head_on":
@@ -127,10 +110,7 @@ def random_traffic(
                          f"boat_speed {boat_speed:g}: a crossing that fast may classify as another rule")
     if meet_hi > 1.0:
         raise ValueError(f"meet_fraction must lie in (0, 1], got {meet_fraction!r}")
-    path = np.asarray(track if track is not None else [scenario.start, scenario.goal], dtype=float)
-    if path.ndim != 2 or path.shape[1] != 2 or len(path) < 2:
-        raise ValueError(f"track must be a list of >= 2 [x, y] points, got shape {path.shape}")
-    length = float(np.hypot(*np.diff(path, axis=0).T).sum())
+    path, length = track_of(scenario, track)
 
     rng = np.random.default_rng(seed)
     kinds = [k for k in ENCOUNTER_KINDS if weights.get(k, 0.0) > 0]
@@ -142,14 +122,15 @@ def random_traffic(
         problem = None
         for _ in range(_DRAWS_PER_VESSEL):
             s = rng.uniform(meet_lo, meet_hi) * length
-            meet, own_course = _track_point(path, s)
+            meet, direction = track_point(path, s)
+            own_course = math.atan2(direction[1], direction[0])
             relative, speed = _course_and_speed(rng, kind, speed_range, boat_speed)
             course = own_course + math.radians(relative)
             t = s / boat_speed
             start = meet - speed * t * np.array([math.cos(course), math.sin(course)])
             heading = (math.degrees(course) + 180.0) % 360.0 - 180.0
-            vessel = Vessel(start=(_round(start[0]), _round(start[1])), heading_deg=_round(heading),
-                            speed=_round(speed), radius=_round(rng.uniform(*radius_range)))
+            vessel = Vessel(start=(rounded(start[0]), rounded(start[1])), heading_deg=rounded(heading),
+                            speed=rounded(speed), radius=rounded(rng.uniform(*radius_range)))
             try:
                 candidate = dataclasses.replace(scenario, vessels=(*vessels, vessel))
                 candidate.validate(check_path=False)
