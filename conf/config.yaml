@@ -9,7 +9,7 @@ defaults:
 seed: 0
 # A budget of experience, not of episodes: on dense maps most early episodes end in a hit after
 # 10-20 steps, and 600 episodes there were 7,400-14,000 frames (RESULTS.md "A learner that drives").
-frames: 20000
+frames: 16000
 episodes: 100000  # the frame budget ends the run
 threads: 1
 env:

@@ -29,6 +29,10 @@ def test_improved_ddpg_is_the_default_and_the_paper_variant_is_one_override_away
     paper = load_config(overrides=["algo=improved_ddpg_paper"])
     assert paper.algo.tau == pytest.approx(0.009) and paper.algo.noise.scale == pytest.approx(0.2)
     assert paper.algo.per.alpha == cfg.algo.per.alpha  # everything else inherited
+    # the release's budget (RESULTS.md "A learner that drives"): 16,000 frames, one update per two
+    # frames, 4,000 demonstration transitions first, sigma^2 = 0.25 * 100 / (100 + t)
+    assert cfg.frames == 16_000 and cfg.algo.updates_per_frame == 0.5 and cfg.algo.warmup_frames == 0
+    assert cfg.algo.imitation.demo_frames == 4000 and cfg.algo.noise.decay_steps == 100.0
 
 
 def test_ddpg_baseline_removes_every_improvement():
@@ -39,6 +43,8 @@ def test_ddpg_baseline_removes_every_improvement():
     assert cfg.algo.per.alpha == 0.0  # uniform replay
     assert cfg.algo.collectors == 1
     assert cfg.algo.noise.schedule == "constant"
+    assert cfg.algo.updates_per_frame == 1.0 and cfg.algo.warmup_frames == 2000  # DDPG's own loop
+    assert cfg.algo.imitation.demo_frames == 0
     base = load_config()
     for key in ("actor_hidden", "critic_hidden", "actor_lr", "critic_lr", "gamma", "batch_size"):
         assert cfg.algo[key] == base.algo[key], key  # a fair comparison

@@ -88,7 +88,7 @@ class TrainConfig:
     seed: int = 0
     device: str = "cpu"
     episodes: int = 100_000  # training episodes (both collectors, after warm-up): a cap; the frame budget ends the run
-    frames: Optional[int] = 20_000  # frame budget (warm-up included); the run stops at whichever comes first
+    frames: Optional[int] = 16_000  # frame budget (warm-up included); the run stops at whichever comes first
     logger: str = "csv"  # csv | tensorboard | none
     progress: bool = True  # progress bar (off automatically when CI=true)
     threads: Optional[int] = None  # torch threads (default: torch's choice)

@@ -16,6 +16,7 @@ algo:
   n_steps: 1  # TD(0) and a plain critic: the original DDPG
   critic_layer_norm: false
   warmup_frames: 2000  # random warm-up, no demonstrations
+  updates_per_frame: 1.0  # one update per step, as DDPG has it
   imitation:
     demo_frames: 0
   noise:

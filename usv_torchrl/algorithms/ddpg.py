@@ -79,9 +79,13 @@ class DDPGAlgoConfig(ActorCriticAlgoConfig):
     n_steps: int = 3
     critic_layer_norm: bool = True  # LayerNorm in the critic's hidden layers (bounds Q's features)
     # The 1/step decay (paper Eq. 12) within the run's length: with decay_steps 2000 sigma was still
-    # 0.37 after 1000 episodes; 200 brings it to 0.26 by episode 600 (50 was faster to solve on one
-    # seed and left the backward boat unlearnt on another: RESULTS.md "A learner that drives").
-    noise: NoiseConfig = field(default_factory=lambda: NoiseConfig(decay_steps=200.0))
+    # 0.37 after 1000 episodes; 100 brings it to 0.20 by the end of the 16,000-frame budget, which the
+    # last-100 training success of both boats needs (200 left the backward boat at 0.84; RESULTS.md
+    # "A learner that drives").
+    noise: NoiseConfig = field(default_factory=lambda: NoiseConfig(decay_steps=100.0))
+    # One update per two frames: as good a learner per frame with demonstrations in the buffer, at
+    # half the cost (the run is update-bound: issue 12's ten seeds in five minutes).
+    updates_per_frame: float = 0.5
 
     # The buffer starts with 4000 transitions of the planner + tracker (about 130 episodes, not
     # counted in ``frames``) instead of 2000 random frames: with random warm-up the learner often
