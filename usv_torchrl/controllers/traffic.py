@@ -4,7 +4,7 @@
 name                       policy                                                  observation
 =========================  ======================================================  ==============
 ``vo``                     :class:`VelocityObstaclePolicy`                          route-guided
-``vo_colregs``             the same, preferring starboard while giving way          route-guided
+``vo_colregs``             :class:`ColregsVelocityObstaclePolicy` (rules 8, 13-17)   route-guided
 ``apf_moving``             :class:`MovingPotentialFieldPolicy`, ``apf_route`` gains  route-guided
 ``path_follower_replan``   :class:`ReplanningPathFollower`                          plain
 =========================  ======================================================  ==============
@@ -17,19 +17,17 @@ from __future__ import annotations
 
 from typing import Any
 
+from usv_torchrl.controllers.colregs_vo import ColregsVelocityObstaclePolicy
 from usv_torchrl.controllers.moving_potential_field import MovingPotentialFieldPolicy
 from usv_torchrl.controllers.potential_field import ROUTE_GUIDED_GAINS
 from usv_torchrl.controllers.replanning import ReplanningPathFollower
 from usv_torchrl.controllers.velocity_obstacle import VelocityObstaclePolicy
 
-__all__ = ["TRAFFIC_BUILTINS", "TRAFFIC_K_VESSELS", "VO_COLREGS_WEIGHT", "traffic_env_options", "traffic_policy"]
+__all__ = ["TRAFFIC_BUILTINS", "TRAFFIC_K_VESSELS", "traffic_env_options", "traffic_policy"]
 
 TRAFFIC_BUILTINS = ("vo", "vo_colregs", "apf_moving", "path_follower_replan")
 #: vessel slots the traffic baselines observe
 TRAFFIC_K_VESSELS = 8
-#: ``colregs_weight`` of ``vo_colregs``: a full port turn of the window costs as much as a
-#: candidate one ``max_speed`` off the preferred velocity
-VO_COLREGS_WEIGHT = 1.0
 
 
 def traffic_env_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
@@ -44,8 +42,10 @@ def traffic_env_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
 
 def traffic_policy(name: str, env):
     """The policy of baseline ``name`` for ``env`` (built with :func:`traffic_env_options`)."""
-    if name in ("vo", "vo_colregs"):
-        return VelocityObstaclePolicy.from_env(env, colregs_weight=VO_COLREGS_WEIGHT if name == "vo_colregs" else 0.0)
+    if name == "vo":
+        return VelocityObstaclePolicy.from_env(env)
+    if name == "vo_colregs":
+        return ColregsVelocityObstaclePolicy.from_env(env)
     if name == "apf_moving":
         return MovingPotentialFieldPolicy.from_env(env, **ROUTE_GUIDED_GAINS)
     if name == "path_follower_replan":

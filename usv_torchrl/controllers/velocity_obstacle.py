@@ -176,9 +176,12 @@ class VelocityObstaclePolicy(TensorDictModuleBase):
         velocity = cand_speed.unsqueeze(-1) * torch.stack((heading.cos(), heading.sin()), -1)
         return heading, cand_speed, velocity
 
-    def choose(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """``(heading [*B], speed [*B], admissible [*B])``: the chosen command (boat frame) and
-        whether any candidate was admissible."""
+    def evaluate(self, obs: torch.Tensor) -> dict[str, torch.Tensor]:
+        """The candidates and what the planner knows of them (the pieces :meth:`choose` combines):
+        ``heading``, ``speed``, ``velocity`` (boat frame, ``[*B, C]`` / ``[*B, C, 2]``), ``t_static``
+        ``[*B, C]``, ``t_vessel_slots [*B, C, K]`` (inf for an empty slot), ``cost`` (distance to the
+        preferred velocity over ``max_speed``), ``own_speed [*B]`` and the ``slots`` (``VesselSlots``;
+        ``None`` without vessel slots)."""
         if obs.shape[-1] != self.observation_dim:
             raise ValueError(f"observation has {obs.shape[-1]} features, expected {self.observation_dim} "
                              f"(k={self.k}, k_vessels={self.k_vessels})")
@@ -196,52 +199,76 @@ class VelocityObstaclePolicy(TensorDictModuleBase):
         t_static = _plane_time_to_collision(off, dist, velocity, self.static_margin)
         t_static = torch.where(valid.unsqueeze(-2), t_static, math.inf).amin(-1)  # [*B, C]
 
-        penalty = torch.zeros_like(cand_speed)
+        ves = None
+        t_slots = cand_speed.new_full((*cand_speed.shape, 0), math.inf)
         if self.k_vessels:
             ves = vessel_slots(obs, self.k, self.k_vessels, s, lim.max_speed)
             w = ves.velocity(speed)  # [*B, K, 2]
             radius = ves.reach + self.vessel_margin
             rel = w.unsqueeze(-3) - velocity.unsqueeze(-2)  # [*B, C, K, 2]
-            t_vessel = disk_time_to_collision(ves.offset.unsqueeze(-3), rel, radius.unsqueeze(-2))
-            if self.colregs_weight:
-                roles = ves.roles(speed)
-                # (a band wider than the VO's: once the boat has turned clear, the CPA it made must not
-                # be undone by a turn back to port before the vessel has passed)
-                closing = (ves.valid & (ves.tcpa > 0) & (ves.tcpa < self.vessel_horizon)
-                           & (ves.dcpa < radius + self.colregs_band))
-                # rules 14, 15, 17(c): no alteration to port for a vessel ahead or crossing, until its CPA
-                no_port = closing & ((roles == int(Encounter.HEAD_ON)) | (roles == int(Encounter.CROSSING_GIVE_WAY))
-                                     | (roles == int(Encounter.CROSSING_STAND_ON)))
-                penalty = torch.where(no_port.any(-1, keepdim=True),
-                                      self.colregs_weight * heading.clamp_min(0.0) / self.window, 0.0)
-            t_vessel = torch.where(ves.valid.unsqueeze(-2), t_vessel, math.inf).amin(-1)
-        else:
-            t_vessel = torch.full_like(cand_speed, math.inf)
+            t_slots = disk_time_to_collision(ves.offset.unsqueeze(-3), rel, radius.unsqueeze(-2))
+            t_slots = torch.where(ves.valid.unsqueeze(-2), t_slots, math.inf)
 
         preferred = lim.max_speed * goal / goal.norm(dim=-1, keepdim=True).clamp_min(_EPS)
-        cost = (velocity - preferred.unsqueeze(-2)).norm(dim=-1) / lim.max_speed + penalty
+        cost = (velocity - preferred.unsqueeze(-2)).norm(dim=-1) / lim.max_speed
+        return dict(heading=heading, speed=cand_speed, velocity=velocity, t_static=t_static,
+                    t_vessel_slots=t_slots, cost=cost, own_speed=speed, slots=ves)
+
+    def select(self, cost: torch.Tensor, t_vessel: torch.Tensor, t_static: torch.Tensor,
+               preferred_ok: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(best [*B, 1], admissible [*B, C])``: the candidate the tiers choose (see the module
+        docstring). ``preferred_ok [*B, C]`` (optional) puts the admissible candidates it marks
+        ahead of the other admissible ones."""
         static_ok = t_static >= self.static_horizon
         admissible = (t_vessel >= self.vessel_horizon) & static_ok
         vessel_urgency = self.vessel_horizon / t_vessel.clamp_min(_EPS)
         # Tiers: admissible by cost; then clear of the static obstacles, by the vessels' time to
         # collision (an obstacle ahead is a certain hit, a vessel's is predicted at constant
         # velocities); then the rest by both times to collision.
-        score = torch.where(admissible, cost, torch.where(
+        first = cost if preferred_ok is None else torch.where(preferred_ok, cost, 1e2 + cost)
+        score = torch.where(admissible, first, torch.where(
             static_ok, 1e3 + vessel_urgency + 1e-3 * cost,
             1e6 + vessel_urgency + self.static_horizon / t_static.clamp_min(_EPS) + 1e-3 * cost))
-        best = score.argmin(-1, keepdim=True)
+        return score.argmin(-1, keepdim=True), admissible
+
+    def choose(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """``(heading [*B], speed [*B], admissible [*B])``: the chosen command (boat frame) and
+        whether any candidate was admissible."""
+        e = self.evaluate(obs)
+        heading, cand_speed = e["heading"], e["speed"]
+        penalty = torch.zeros_like(cand_speed)
+        ves = e["slots"]
+        if ves is not None and self.colregs_weight:
+            radius = ves.reach + self.vessel_margin
+            roles = ves.roles(e["own_speed"])
+            # (a band wider than the VO's: once the boat has turned clear, the CPA it made must not
+            # be undone by a turn back to port before the vessel has passed)
+            closing = (ves.valid & (ves.tcpa > 0) & (ves.tcpa < self.vessel_horizon)
+                       & (ves.dcpa < radius + self.colregs_band))
+            # rules 14, 15, 17(c): no alteration to port for a vessel ahead or crossing, until its CPA
+            no_port = closing & ((roles == int(Encounter.HEAD_ON)) | (roles == int(Encounter.CROSSING_GIVE_WAY))
+                                 | (roles == int(Encounter.CROSSING_STAND_ON)))
+            penalty = torch.where(no_port.any(-1, keepdim=True),
+                                  self.colregs_weight * heading.clamp_min(0.0) / self.window, 0.0)
+        t_vessel = e["t_vessel_slots"].amin(-1) if self.k_vessels else torch.full_like(cand_speed, math.inf)
+        best, admissible = self.select(e["cost"] + penalty, t_vessel, e["t_static"])
         chosen_heading = heading.gather(-1, best).squeeze(-1)
         return chosen_heading, cand_speed.gather(-1, best).squeeze(-1), admissible.any(-1)
 
-    def actions(self, obs: torch.Tensor) -> torch.Tensor:
-        """The action ``[*B, 2]`` for observations ``[*B, D]``."""
+    def command(self, obs: torch.Tensor, heading: torch.Tensor, speed: torch.Tensor) -> torch.Tensor:
+        """The action ``[*B, 2]`` that turns to ``heading`` (boat frame, within one step's window)
+        and sets ``speed``: the dead-beat PD and throttle."""
         lim = self.limits
-        heading, speed, _ = self.choose(obs)
         omega = obs[..., 1] * lim.max_angular_velocity
         wanted = heading / lim.dt  # within the window: reached in one step
         steer = (wanted - omega) / (lim.max_angular_acceleration * lim.dt)
         throttle = (speed - obs[..., 0] * lim.max_speed) / (lim.max_acceleration * lim.dt)
         return torch.stack((steer, throttle), -1).clamp(-1.0, 1.0)
+
+    def actions(self, obs: torch.Tensor) -> torch.Tensor:
+        """The action ``[*B, 2]`` for observations ``[*B, D]``."""
+        heading, speed, _ = self.choose(obs)
+        return self.command(obs, heading, speed)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         tensordict.set("action", self.actions(tensordict.get("observation")))

@@ -6,13 +6,14 @@ Input: one boat's trajectory and its vessels' (the env's ``position``, ``heading
 vessels' courses are those of the last step's displacements. All angles of the rules are those
 of ``usv_torchrl.envs.colregs``.
 
-An encounter **begins** at the first step at which the vessel is within ``detection_range``
-(hull clearance) and on a course that brings it within ``safety_domain`` of the boat (the CPA
-clearance, at constant velocities, is below it and the TCPA is ahead); its class is
-``classify_encounter`` at that step and never changes. The **closest approach** is the smallest
-hull clearance from the beginning to the end of the episode (at step ``cpa_step``); a **near
-miss** is one below ``safety_domain``. **Compliance** (judged up to ``cpa_step``; the heading
-change is the boat's, from the beginning):
+An encounter **begins** at the first step at which a risk of collision exists (rule 7): the vessel
+within ``detection_range`` (hull clearance) and on a course that brings it within
+``safety_domain`` of the boat (the CPA clearance, at constant velocities, is below it) within
+``risk_horizon`` seconds (``0 < TCPA <= risk_horizon``); its class is ``classify_encounter`` at
+that step and never changes. The **closest approach** is the smallest hull clearance from the
+beginning to the end of the episode (at step ``cpa_step``); a **near miss** is one below
+``safety_domain``. **Compliance** (judged up to ``cpa_step``; the heading change is the boat's,
+from the beginning):
 
 * ``crossing_give_way`` (rule 15 with 16): an alteration to starboard of at least
   ``min_alteration_deg``, none to port of as much, the boat passing astern of the vessel (behind
@@ -21,17 +22,20 @@ change is the boat's, from the beginning):
   port side at the closest approach), no near miss;
 * ``overtaking`` (rule 13): keeping clear, no near miss;
 * ``crossing_stand_on`` and ``overtaken`` (rule 17): course kept within ``stand_on_tolerance_deg``
-  while the vessel's clearance exceeds ``action_distance`` (closer in, the boat may act); for a
-  crossing, no alteration to port at any time (17(c)); and no contact.
+  and speed within ``stand_on_speed_tolerance`` until action is permitted, i.e. up to and
+  including the first step at which the vessel's clearance is at most ``action_distance``
+  (17(b): so close that the boat must act) or the risk of collision still exists with
+  ``TCPA <= stand_on_action_time`` (17(a)(ii): the give-way vessel has apparently not acted);
+  for a crossing, no alteration to port at any time (17(c)); and no contact.
 
-Speeds are not judged (the boat's speed is its own business here); nor is whether an alteration
-was "early" beyond coming before the closest approach.
+How early a give-way alteration came is judged by the beginning: ``risk_horizon`` seconds ahead
+of the closest approach at the latest, when the alteration must not yet have been made.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import torch
 
@@ -47,11 +51,26 @@ ENCOUNTER_NAMES = {e: e.name.lower() for e in Encounter}
 class EncounterRules:
     """The distances (m, hull clearances) and angles (deg) the judgement uses."""
 
-    detection_range: float = 10.0  # half the paper's 20 m map
+    #: far enough that the judgement begins before an early (rule 16) alteration: at 2 m/s of
+    #: closing speed, ``risk_horizon`` seconds away
+    detection_range: float = 30.0
+    #: the TCPA within which a CPA inside the domain is a risk of collision: the look-ahead of the
+    #: simulator's own rule-keeping vessels (``usv_torchrl.envs.vessels.GIVE_WAY_HORIZON``)
+    risk_horizon: float = 15.0
     safety_domain: float = 1.0
     action_distance: float = 2.0
+    #: a risk left this close in time (s) shows that the give-way vessel is not acting: a give-way
+    #: vessel of the simulator alters 45 deg at 10 deg/s from TCPA 15 s, done by 10.5 s
+    stand_on_action_time: float = 10.0
     min_alteration_deg: float = 10.0
     stand_on_tolerance_deg: float = 10.0
+    stand_on_speed_tolerance: float = 0.2  # m/s
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not (isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0):
+                raise ValueError(f"EncounterRules.{f.name} must be a number > 0, got {value!r}")
 
 
 def _step_velocity(position: torch.Tensor, dt: float) -> torch.Tensor:
@@ -86,7 +105,9 @@ def episode_encounters(
     offset = q - p[:, None]  # [T, V, 2]
     clearance = offset.norm(dim=-1) - radius  # [T, V]
     dcpa, tcpa = closest_approach(offset, vessel_velocity - own_velocity[:, None])
-    risk = (clearance <= rules.detection_range) & (dcpa - radius < rules.safety_domain) & (tcpa > 0)
+    risk = ((clearance <= rules.detection_range) & (dcpa - radius < rules.safety_domain)
+            & (tcpa > 0) & (tcpa <= rules.risk_horizon))
+    speed = own_velocity.norm(dim=-1)  # [T]
     bearing, course_difference = encounter_angles(p[:, None], boat_heading.double()[:, None], q, vessel_course)
     roles = classify_encounter(bearing, course_difference)  # [T, V]
     heading_deg = torch.rad2deg(boat_heading.double())
@@ -123,9 +144,15 @@ def episode_encounters(
             if near_miss:
                 failures.append("near miss")
         elif role in (Encounter.CROSSING_STAND_ON, Encounter.OVERTAKEN):
-            far = clearance[b : c + 1, j] > rules.action_distance
-            if bool((turn.abs() > rules.stand_on_tolerance_deg)[far].any()):
+            # rule 17(a)(i) holds up to the first step at which action is permitted (that step's
+            # state included: the boat acts on what it sees then), or to the closest approach
+            permitted = ((clearance[b : c + 1, j] <= rules.action_distance)
+                         | (risk[b : c + 1, j] & (tcpa[b : c + 1, j] <= rules.stand_on_action_time)))
+            hold = int(permitted.int().argmax()) + 1 if bool(permitted.any()) else c - b + 1
+            if bool((turn[:hold].abs() > rules.stand_on_tolerance_deg).any()):
                 failures.append("course not kept")
+            if bool(((speed[b : b + hold] - speed[b]).abs() > rules.stand_on_speed_tolerance).any()):
+                failures.append("speed not kept")
             if role == Encounter.CROSSING_STAND_ON and port:
                 failures.append("port alteration")
             if min_clear <= 0:
