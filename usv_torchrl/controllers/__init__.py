@@ -21,6 +21,6 @@ from usv_torchrl.controllers.traffic import TRAFFIC_BUILTINS
 from usv_torchrl.controllers.velocity_obstacle import VelocityObstaclePolicy
 
 __all__ = [
-    "ColregsVelocityObstaclePolicy", "MovingPotentialFieldPolicy", "PathFollowerPolicy", "PotentialFieldPolicy", "ROUTE_GUIDED_GAINS",
-    "ReplanningPathFollower", "TRAFFIC_BUILTINS", "VelocityObstaclePolicy",
+    "ColregsVelocityObstaclePolicy", "MovingPotentialFieldPolicy", "PathFollowerPolicy", "PotentialFieldPolicy",
+    "ROUTE_GUIDED_GAINS", "ReplanningPathFollower", "TRAFFIC_BUILTINS", "VelocityObstaclePolicy",
 ]

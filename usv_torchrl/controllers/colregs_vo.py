@@ -2,36 +2,43 @@
 
 :class:`ColregsVelocityObstaclePolicy` is :class:`~usv_torchrl.controllers.velocity_obstacle.VelocityObstaclePolicy`
 (the same candidates, times to collision, tiers and control) with the boat's role in each
-encounter on top, kept from the step the encounter begins until the vessel has passed:
+encounter on top, kept from the step the encounter begins until the vessel has passed. With no
+encounter under way it is the plain VO, step for step.
 
 * **Tracks.** The vessel slots are sorted by distance, so a slot is not a vessel. The planner
   keeps one track per slot in world coordinates (from the env's ``position`` and ``heading``) and
   matches each new slot to the track whose constant-velocity prediction lies within
-  ``match_radius``; a matched slot inherits the track's role and the boat's heading and speed
-  when the encounter began. ``step_count == 0`` (a new episode) forgets the boat's tracks.
+  ``match_radius``; a matched slot inherits the track's role and the heading and speed the boat
+  had when the encounter began. ``step_count == 0`` (a new episode) forgets the boat's tracks.
 * **Beginning.** An encounter begins when a vessel without a role poses a risk of collision
   (rule 7): its CPA at the present velocities inside ``reach + vessel_margin`` with
   ``0 < TCPA <= risk_horizon``. Its role is ``usv_torchrl.envs.colregs.classify_encounter`` at
-  that step. It lasts while the range closes (``TCPA > 0``) with the CPA inside
-  ``reach + vessel_margin + engage_band``; then the role is dropped and the route resumes.
+  that step. It lasts while the range closes (``0 < TCPA <= 2 risk_horizon``) with the CPA
+  inside ``reach + vessel_margin + engage_band``; then the role is dropped and the route resumes.
 * **Give way** (rule 14 head-on, rule 15 crossing with the vessel to starboard; rules 8 and 16):
   candidates that turn to port of the heading the encounter began with, or that would let the
   vessel pass on the wrong side (its relative motion must go round the boat counter-clockwise:
   ahead of it from starboard to port in a crossing, down its port side head-on), are ranked
   behind every compliant one. Among the compliant ones a heading short of
-  ``min_alteration_deg`` to starboard of that heading costs ``alteration_weight`` per window of
-  shortfall, so the boat makes one early, substantial alteration and holds it until the vessel
-  has passed, rather than a succession of small ones.
+  ``min_alteration_deg`` to starboard of that heading costs ``alteration_weight`` per window
+  (one step's largest turn) of shortfall, and a speed below the top speed its fraction: the boat
+  makes one early, substantial alteration at full speed and holds it until the vessel has passed,
+  rather than a succession of small ones.
 * **Stand on** (rule 17, crossing with the vessel to port, or being overtaken): the boat holds
   the heading and speed it had when the encounter began (its own velocity obstacle for that
   vessel is not a reason to move) until action is permitted, when the risk remains with
   ``TCPA <= stand_on_action_time`` (17(a)(ii): the give-way vessel has not acted) or the vessel
   is within ``action_distance`` (17(b)). Then, in a crossing, it acts as a give-way vessel would
-  (to starboard, never to port: 17(c)); overtaken, it keeps clear either way.
+  (to starboard, never to port: 17(c)); overtaken, it keeps clear either way. While the boat
+  keeps out of the way of another vessel (give way, head-on, overtaking) the hold is suspended,
+  and the heading and speed it is left with are the ones to keep afterwards (the metrics read a
+  multi-vessel conflict the same way, ``usv_torchrl.evaluation.encounters``).
 * **Overtaking** (rule 13): plain VO, to either side.
 
-Static obstacles keep precedence over every rule (a candidate that reaches one within
-``static_horizon`` ranks behind all that do not), and with no compliant admissible candidate the
+Static obstacles keep precedence over every rule. In an encounter a candidate is compliant only if
+its direction is clear of obstacles for ``static_horizon`` at full speed (a slow candidate looks
+clear in any direction). With no compliant admissible candidate the others are ranked by the plain
+VO's route cost, a turn to port of an encounter's heading adding one per window, and below them the
 plain VO's tiers decide. Everything is one set of tensor operations over boats, slots and
 candidates: no Python loop per boat or vessel.
 """
@@ -43,7 +50,7 @@ import math
 import torch
 from tensordict import TensorDictBase
 
-from usv_torchrl.controllers.velocity_obstacle import VelocityObstaclePolicy
+from usv_torchrl.controllers.velocity_obstacle import VelocityObstaclePolicy, plane_time_to_collision
 from usv_torchrl.envs.colregs import Encounter, classify_encounter
 
 __all__ = ["ColregsVelocityObstaclePolicy"]
@@ -118,7 +125,8 @@ class ColregsVelocityObstaclePolicy(VelocityObstaclePolicy):
              step_count: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """``(heading [N], speed [N])``: the chosen command (boat frame); updates the tracks."""
         if obs.dim() != 2:
-            raise ValueError(f"ColregsVelocityObstaclePolicy runs on a batch [N, D], got observations {tuple(obs.shape)}")
+            raise ValueError("ColregsVelocityObstaclePolicy runs on a batch [N, D], got observations "
+                             f"{tuple(obs.shape)}")
         lim = self.limits
         e = self.evaluate(obs)
         ves, cand_heading, cand_speed, velocity = e["slots"], e["heading"], e["speed"], e["velocity"]
@@ -132,16 +140,17 @@ class ColregsVelocityObstaclePolicy(VelocityObstaclePolicy):
 
         # roles carried over from the matching track, or begun now
         matched, index = self._match(n, position_w, ves.valid, step_count.reshape(n) == 0)
-        tr = self._tracks
-        zero_long = torch.zeros_like(index)
-        role = torch.where(matched, tr["role"].gather(1, index), zero_long) if tr is not None and matched.any() \
-            else zero_long
-        ref = torch.where(matched, tr["ref"].gather(1, index), psi[:, None]) if tr is not None and matched.any() \
-            else psi[:, None].expand_as(clearance)
-        v0 = torch.where(matched, tr["speed"].gather(1, index), speed[:, None]) if tr is not None and matched.any() \
-            else speed[:, None].expand_as(clearance)
-        acting = (torch.where(matched, tr["acting"].gather(1, index), False) if tr is not None and matched.any()
-                  else torch.zeros_like(matched))
+        tr = self._tracks if self._tracks is not None and self._tracks["role"].shape == matched.shape else dict(
+            role=torch.zeros_like(index), ref=psi[:, None].expand_as(clearance),
+            speed=speed[:, None].expand_as(clearance), acting=torch.zeros_like(matched))
+
+        def inherit(key, fresh):
+            return torch.where(matched, tr[key].gather(1, index), fresh)
+
+        role = inherit("role", torch.zeros_like(index))
+        ref = inherit("ref", psi[:, None].expand_as(clearance))
+        v0 = inherit("speed", speed[:, None].expand_as(clearance))
+        acting = inherit("acting", torch.zeros_like(matched))
         margin = ves.reach + self.vessel_margin
         risk = ves.valid & (ves.dcpa < margin) & (ves.tcpa > 0) & (ves.tcpa <= self.risk_horizon)
         begins = risk & (role == 0)
@@ -150,10 +159,12 @@ class ColregsVelocityObstaclePolicy(VelocityObstaclePolicy):
         now_role = classify_encounter(bearing, course)
         role = torch.where(begins, now_role, role)
         ref = torch.where(begins, psi[:, None], ref)
-        v0 = torch.where(begins, speed[:, None], v0)
+        # (a boat getting under way holds the speed it is making for, not the rest it starts from)
+        under_way = torch.where(step_count.reshape(n) < 2, lim.max_speed, speed)
+        v0 = torch.where(begins, under_way[:, None], v0)
         lasts = (ves.valid & (ves.tcpa > 0) & (ves.tcpa <= 2 * self.risk_horizon)
                  & (ves.dcpa < margin + self.engage_band))
-        role = torch.where(lasts, role, zero_long)
+        role = torch.where(lasts, role, 0)
         give_way = (role == _GIVE_WAY[0]) | (role == _GIVE_WAY[1])
         stand_on = (role == _STAND_ON[0]) | (role == _STAND_ON[1])
         # 17(a)(ii) / 17(b): the stand-on boat may act (and then keeps acting until the vessel passes)
@@ -170,6 +181,15 @@ class ColregsVelocityObstaclePolicy(VelocityObstaclePolicy):
         sense = ves.offset[..., 0].unsqueeze(-2) * rel[..., 1] - ves.offset[..., 1].unsqueeze(-2) * rel[..., 0]
         compliant = ~sided.unsqueeze(-2) | ((turn <= 0.0) & (sense > 0.0))
         compliant = compliant.all(-1)  # [N, C]
+        # a rule's preference never steers toward an obstacle: in an encounter, the candidate's
+        # direction must be clear for static_horizon at full speed (slowing down makes any
+        # direction look clear)
+        off, dist, valid = e["planes"]
+        direction = velocity / cand_speed.clamp_min(1e-6).unsqueeze(-1) * lim.max_speed
+        t_dir = plane_time_to_collision(off, dist, direction, self.static_margin)
+        t_dir = torch.where(valid.unsqueeze(-2), t_dir, math.inf).amin(-1)
+        engaged = (role > 0).any(-1, keepdim=True)  # with no encounter the planner is the plain VO
+        compliant = compliant & ((t_dir >= self.static_horizon) | ~engaged)
         shortfall = (turn + self.min_alteration).clamp_min(0.0) / self.window
         cost = e["cost"] + self.alteration_weight * torch.where(give_way.unsqueeze(-2), shortfall, 0.0).amax(-1)
         # and at full speed: the alteration, not a slow-down, is the action the others can see
@@ -179,16 +199,29 @@ class ColregsVelocityObstaclePolicy(VelocityObstaclePolicy):
         hold_any = holding.any(-1)
         nearest = torch.where(holding, ves.tcpa, math.inf).argmin(-1, keepdim=True)
         hold_ref, hold_speed = ref.gather(1, nearest), v0.gather(1, nearest)
+        # (a change of speed costs as much as a turn of a window per 0.1 m/s: where an obstacle makes
+        # the boat give up its heading it turns rather than crawls on, its speed kept)
         hold_cost = (_wrap(psi[:, None] + cand_heading - hold_ref).abs() / self.window
-                     + (cand_speed - hold_speed).abs() / (lim.max_acceleration * lim.dt))
+                     + (cand_speed - hold_speed).abs() / (0.1 * lim.max_speed))
         cost = torch.where((hold_any & ~give_way.any(-1) & ~acting.any(-1))[:, None], hold_cost, cost)
         # a vessel the boat stands on for is the give-way vessel's to avoid, until action is permitted
         t_vessel = torch.where(holding.unsqueeze(-2), math.inf, e["t_vessel_slots"]).amin(-1)
-        best, _ = self.select(cost, t_vessel, e["t_static"], preferred_ok=compliant)
+        # No compliant candidate clear of the obstacles: the rules' preferences (hold, alteration)
+        # would steer into them, so the rest are ranked by the plain VO's route cost, with a turn to
+        # port of an encounter's heading costing one per window
+        fallback = e["cost"] + torch.where(sided.unsqueeze(-2), turn.clamp_min(0.0) / self.window, 0.0).amax(-1)
+        best, _ = self.select(cost, t_vessel, e["t_static"], preferred_ok=compliant, other_cost=fallback)
 
+        chosen_heading = cand_heading.gather(-1, best).squeeze(-1)
+        chosen_speed = cand_speed.gather(-1, best).squeeze(-1)
+        # while the boat keeps out of the way of one vessel its stand-on duty to another is
+        # suspended; the course and speed to keep afterwards are those this step leaves it with
+        busy = (give_way | (role == int(Encounter.OVERTAKING))).any(-1, keepdim=True) & holding
+        ref = torch.where(busy, _wrap(psi + chosen_heading)[:, None], ref)
+        v0 = torch.where(busy, chosen_speed[:, None], v0)
         self._tracks = dict(position=position_w, velocity=velocity_w, role=role, ref=ref, speed=v0,
                             acting=acting)
-        return cand_heading.gather(-1, best).squeeze(-1), cand_speed.gather(-1, best).squeeze(-1)
+        return chosen_heading, chosen_speed
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         obs = tensordict.get("observation")

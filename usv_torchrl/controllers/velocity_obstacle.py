@@ -64,7 +64,7 @@ from usv_torchrl.envs.colregs import Encounter
 from usv_torchrl.envs.kinematics import KinematicLimits
 from usv_torchrl.envs.usv_env import OBSERVATION_FIELDS, OBSTACLE_FIELDS, USVEnv, USVEnvConfig
 
-__all__ = ["VelocityObstaclePolicy", "disk_time_to_collision"]
+__all__ = ["VelocityObstaclePolicy", "disk_time_to_collision", "plane_time_to_collision"]
 
 _N_OWN, _N_OBS = len(OBSERVATION_FIELDS), len(OBSTACLE_FIELDS)
 _EPS = 1e-9
@@ -86,7 +86,7 @@ def disk_time_to_collision(offset: torch.Tensor, relative_velocity: torch.Tensor
     return torch.where(c <= 0, torch.where(b < 0, 0.0, math.inf), t)
 
 
-def _plane_time_to_collision(offset: torch.Tensor, distance: torch.Tensor, velocity: torch.Tensor,
+def plane_time_to_collision(offset: torch.Tensor, distance: torch.Tensor, velocity: torch.Tensor,
                              margin: float) -> torch.Tensor:
     """Time for ``velocity [*B, C, 2]`` to reach the tangent line through the nearest surface point
     ``offset [*B, R, 2]`` (``distance [*B, R]`` away) less ``margin``: ``[*B, C, R]`` (inf: never)."""
@@ -180,8 +180,9 @@ class VelocityObstaclePolicy(TensorDictModuleBase):
         """The candidates and what the planner knows of them (the pieces :meth:`choose` combines):
         ``heading``, ``speed``, ``velocity`` (boat frame, ``[*B, C]`` / ``[*B, C, 2]``), ``t_static``
         ``[*B, C]``, ``t_vessel_slots [*B, C, K]`` (inf for an empty slot), ``cost`` (distance to the
-        preferred velocity over ``max_speed``), ``own_speed [*B]`` and the ``slots`` (``VesselSlots``;
-        ``None`` without vessel slots)."""
+        preferred velocity over ``max_speed``), ``own_speed [*B]``, the ``slots`` (``VesselSlots``;
+        ``None`` without vessel slots) and the static ``planes`` (nearest points ``[*B, R, 2]``, their
+        distances and validity ``[*B, R]``)."""
         if obs.shape[-1] != self.observation_dim:
             raise ValueError(f"observation has {obs.shape[-1]} features, expected {self.observation_dim} "
                              f"(k={self.k}, k_vessels={self.k_vessels})")
@@ -196,7 +197,7 @@ class VelocityObstaclePolicy(TensorDictModuleBase):
         off = torch.cat((slots[..., :2] * s, edges), -2)
         dist = torch.cat((slots[..., 2] * s, edges.norm(dim=-1)), -1)
         valid = torch.cat((slots[..., 3] > 0.5, torch.ones_like(edges[..., 0], dtype=torch.bool)), -1)
-        t_static = _plane_time_to_collision(off, dist, velocity, self.static_margin)
+        t_static = plane_time_to_collision(off, dist, velocity, self.static_margin)
         t_static = torch.where(valid.unsqueeze(-2), t_static, math.inf).amin(-1)  # [*B, C]
 
         ves = None
@@ -212,20 +213,22 @@ class VelocityObstaclePolicy(TensorDictModuleBase):
         preferred = lim.max_speed * goal / goal.norm(dim=-1, keepdim=True).clamp_min(_EPS)
         cost = (velocity - preferred.unsqueeze(-2)).norm(dim=-1) / lim.max_speed
         return dict(heading=heading, speed=cand_speed, velocity=velocity, t_static=t_static,
-                    t_vessel_slots=t_slots, cost=cost, own_speed=speed, slots=ves)
+                    t_vessel_slots=t_slots, cost=cost, own_speed=speed, slots=ves, planes=(off, dist, valid))
 
     def select(self, cost: torch.Tensor, t_vessel: torch.Tensor, t_static: torch.Tensor,
-               preferred_ok: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+               preferred_ok: torch.Tensor | None = None, other_cost: torch.Tensor | None = None,
+               ) -> tuple[torch.Tensor, torch.Tensor]:
         """``(best [*B, 1], admissible [*B, C])``: the candidate the tiers choose (see the module
         docstring). ``preferred_ok [*B, C]`` (optional) puts the admissible candidates it marks
-        ahead of the other admissible ones."""
+        ahead of the other admissible ones, which are ranked by ``other_cost`` (default ``cost``)."""
         static_ok = t_static >= self.static_horizon
         admissible = (t_vessel >= self.vessel_horizon) & static_ok
         vessel_urgency = self.vessel_horizon / t_vessel.clamp_min(_EPS)
         # Tiers: admissible by cost; then clear of the static obstacles, by the vessels' time to
         # collision (an obstacle ahead is a certain hit, a vessel's is predicted at constant
         # velocities); then the rest by both times to collision.
-        first = cost if preferred_ok is None else torch.where(preferred_ok, cost, 1e2 + cost)
+        other = cost if other_cost is None else other_cost
+        first = cost if preferred_ok is None else torch.where(preferred_ok, cost, 1e2 + other)
         score = torch.where(admissible, first, torch.where(
             static_ok, 1e3 + vessel_urgency + 1e-3 * cost,
             1e6 + vessel_urgency + self.static_horizon / t_static.clamp_min(_EPS) + 1e-3 * cost))

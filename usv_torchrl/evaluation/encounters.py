@@ -10,16 +10,18 @@ An encounter **begins** at the first step at which a risk of collision exists (r
 within ``detection_range`` (hull clearance) and on a course that brings it within
 ``safety_domain`` of the boat (the CPA clearance, at constant velocities, is below it) within
 ``risk_horizon`` seconds (``0 < TCPA <= risk_horizon``); its class is ``classify_encounter`` at
-that step and never changes. The **closest approach** is the smallest hull clearance from the
-beginning to the end of the episode (at step ``cpa_step``); a **near miss** is one below
-``safety_domain``. **Compliance** (judged up to ``cpa_step``; the heading change is the boat's,
-from the beginning):
+that step and never changes. The vessel **passes** at ``pass_step``, the first step from the
+beginning after which the clearance grows (the first closest approach). The **closest approach**
+is the smallest hull clearance from the beginning to the end of the episode (at step
+``cpa_step``); a **near miss** is one below ``safety_domain``. **Compliance** (the manoeuvres
+judged from the beginning up to the pass, the heading change being the boat's from the
+beginning; near misses and contact over the whole episode):
 
 * ``crossing_give_way`` (rule 15 with 16): an alteration to starboard of at least
   ``min_alteration_deg``, none to port of as much, the boat passing astern of the vessel (behind
-  it, in the vessel's frame, at the closest approach), and no near miss;
+  it, in the vessel's frame, at the pass), and no near miss;
 * ``head_on`` (rule 14): the same alterations, and passing port to port (the vessel on the boat's
-  port side at the closest approach), no near miss;
+  port side at the pass), no near miss;
 * ``overtaking`` (rule 13): keeping clear, no near miss;
 * ``crossing_stand_on`` and ``overtaken`` (rule 17): course kept within ``stand_on_tolerance_deg``
   and speed within ``stand_on_speed_tolerance`` until action is permitted, i.e. up to and
@@ -45,6 +47,8 @@ from usv_torchrl.envs.vessels import closest_approach
 __all__ = ["EncounterRules", "episode_encounters", "ENCOUNTER_NAMES"]
 
 ENCOUNTER_NAMES = {e: e.name.lower() for e in Encounter}
+#: the roles in which the boat must keep out of the way (rules 13-16)
+_KEEP_OUT = (Encounter.CROSSING_GIVE_WAY, Encounter.HEAD_ON, Encounter.OVERTAKING)
 
 
 @dataclass(frozen=True)
@@ -92,7 +96,8 @@ def episode_encounters(
 
     Shapes: ``boat_position [T, 2]``, ``boat_heading [T]`` (rad), ``vessel_position [T, V, 2]``,
     ``vessel_radius [V]``, with ``T >= 2`` states one step ``dt`` apart. Keys: ``vessel``,
-    ``encounter`` (a name of ``Encounter``, lower case), ``begin_step``, ``cpa_step``,
+    ``encounter`` (a name of ``Encounter``, lower case), ``begin_step``, ``pass_step`` (the first
+    closest approach), ``cpa_step`` (the smallest clearance from the beginning to the end),
     ``min_clearance`` (m), ``near_miss``, ``compliant``, ``failures`` (why not, e.g.
     ``"port alteration"``).
     """
@@ -111,15 +116,26 @@ def episode_encounters(
     bearing, course_difference = encounter_angles(p[:, None], boat_heading.double()[:, None], q, vessel_course)
     roles = classify_encounter(bearing, course_difference)  # [T, V]
     heading_deg = torch.rad2deg(boat_heading.double())
-    out = []
+    begun = []  # (vessel, begin, role, pass): every encounter, before any is judged
     for j in range(q.shape[1]):
         steps = risk[:, j].nonzero()
         if len(steps) == 0:
             continue
         b = int(steps[0])
-        role = Encounter(int(roles[b, j]))
-        c = b + int(clearance[b:, j].argmin())
-        min_clear = float(clearance[c, j])
+        # the pass: the first closest approach, where the range stops closing; the manoeuvres of
+        # this encounter are judged up to it (rule 8(d): until the vessel is past and clear),
+        # safety (near miss, contact) over the rest of the episode
+        opening = (clearance[b + 1 :, j] > clearance[b:-1, j]).nonzero()
+        begun.append((j, b, Encounter(int(roles[b, j])), b + int(opening[0]) if len(opening) else len(p) - 1))
+    # the steps at which the boat must keep out of the way of each vessel (rules 13-16)
+    keep_out = torch.zeros(len(begun), len(p), dtype=torch.bool)
+    for i, (_, b, role, c) in enumerate(begun):
+        if role in _KEEP_OUT:
+            keep_out[i, b : c + 1] = True
+    out = []
+    for i, (j, b, role, c) in enumerate(begun):
+        m = b + int(clearance[b:, j].argmin())
+        min_clear = float(clearance[m, j])
         turn = wrap_degrees(heading_deg[b : c + 1] - heading_deg[b])  # + port, - starboard
         starboard = bool((turn <= -rules.min_alteration_deg).any())
         port = bool((turn >= rules.min_alteration_deg).any())
@@ -145,20 +161,33 @@ def episode_encounters(
                 failures.append("near miss")
         elif role in (Encounter.CROSSING_STAND_ON, Encounter.OVERTAKEN):
             # rule 17(a)(i) holds up to the first step at which action is permitted (that step's
-            # state included: the boat acts on what it sees then), or to the closest approach
+            # state included: the boat acts on what it sees then), or to the pass
             permitted = ((clearance[b : c + 1, j] <= rules.action_distance)
                          | (risk[b : c + 1, j] & (tcpa[b : c + 1, j] <= rules.stand_on_action_time)))
             hold = int(permitted.int().argmax()) + 1 if bool(permitted.any()) else c - b + 1
-            if bool((turn[:hold].abs() > rules.stand_on_tolerance_deg).any()):
+            # a step at which the boat must keep out of the way of another vessel suspends it (a
+            # multi-vessel conflict: the duty to keep out of the way prevails); afterwards the
+            # course and speed to keep are those the boat then has
+            busy = (keep_out[:i].any(0) | keep_out[i + 1 :].any(0))[b : b + hold].tolist()
+            ref, course_kept, speed_kept = b, True, True
+            for k, suspended in enumerate(busy):
+                t = b + k
+                if suspended:
+                    ref = t + 1
+                    continue
+                kept = abs(float(wrap_degrees(heading_deg[t] - heading_deg[ref])))
+                course_kept &= kept <= rules.stand_on_tolerance_deg
+                speed_kept &= abs(float(speed[t] - speed[ref])) <= rules.stand_on_speed_tolerance
+            if not course_kept:
                 failures.append("course not kept")
-            if bool(((speed[b : b + hold] - speed[b]).abs() > rules.stand_on_speed_tolerance).any()):
+            if not speed_kept:
                 failures.append("speed not kept")
             if role == Encounter.CROSSING_STAND_ON and port:
                 failures.append("port alteration")
             if min_clear <= 0:
                 failures.append("contact")
         out.append({
-            "vessel": j, "encounter": ENCOUNTER_NAMES[role], "begin_step": b, "cpa_step": c,
+            "vessel": j, "encounter": ENCOUNTER_NAMES[role], "begin_step": b, "pass_step": c, "cpa_step": m,
             "min_clearance": min_clear if math.isfinite(min_clear) else None, "near_miss": near_miss,
             "compliant": not failures if role != Encounter.NONE else None, "failures": failures,
         })
