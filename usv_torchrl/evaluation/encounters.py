@@ -68,7 +68,7 @@ class EncounterRules:
     stand_on_action_time: float = 10.0
     min_alteration_deg: float = 10.0
     stand_on_tolerance_deg: float = 10.0
-    stand_on_speed_tolerance: float = 0.2  # m/s
+    stand_on_speed_tolerance: float = 0.25  # m/s: a quarter of the top speed
 
     def __post_init__(self) -> None:
         for f in fields(self):
