@@ -11,6 +11,8 @@ reads it) x each policy: the built-in planners ``shortest_path`` (the reference,
 (``docs/metrics.md``; ``-`` where the maps have no vessels or the policy simulates no boat),
 median path / shortest path, and the seconds each evaluation took (maps built once per suite,
 not counted). ``--maps N`` takes the first N maps of a generated suite (a shipped one is whole).
+``--policies`` replaces the list of policies; ``--failures`` then prints each policy's compliant /
+all encounters by kind and its COLREG failures by count (``traffic_baselines.py``'s breakdown).
 """
 
 from __future__ import annotations
@@ -25,6 +27,9 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from traffic_baselines import _failures  # noqa: E402
 
 from usv_torchrl.controllers.traffic import TRAFFIC_BUILTINS  # noqa: E402
 from usv_torchrl.evaluate import BUILTIN_POLICIES, evaluate_suite  # noqa: E402
@@ -45,11 +50,14 @@ def main() -> None:
     parser.add_argument("--checkpoint", action="append", help="a learned policy (repeatable)")
     parser.add_argument("--maps", type=int, default=None, help="first N maps of a generated suite")
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--policies", nargs="+", help="these policies only (built-in names or checkpoints)")
+    parser.add_argument("--failures", action="store_true", help="print the COLREG failures by kind")
     args = parser.parse_args()
     assert set(BUILTINS) == set(BUILTIN_POLICIES)
     torch.set_num_threads(args.threads)
     torch.set_grad_enabled(False)
-    policies = [*BUILTINS, *(args.checkpoint or ["models/generalist.pt"])]
+    policies = args.policies or [*BUILTINS, *(args.checkpoint or ["models/generalist.pt"])]
+    failures = []
 
     print("| suite | policy | maps | success | collision | near miss | COLREG compliant | median path ratio | s |")
     print("|---|---|---|---|---|---|---|---|---|")
@@ -60,11 +68,16 @@ def main() -> None:
         maps = suite_maps(config)
         for policy in policies:
             t = time.perf_counter()
-            agg = evaluate_suite(policy, maps).aggregate
+            result = evaluate_suite(policy, maps)
+            agg = result.aggregate
+            if args.failures and agg["encounters"]:
+                failures.append((name, policy, *_failures(result.per_map)))
             ratio = agg["median_path_ratio"]
             print(f"| {name} | {policy} | {agg['maps']} | {_pct(agg['success_rate'])} | {_pct(agg['collision_rate'])} "
                   f"| {_pct(agg['near_miss_rate'])} | {_pct(agg['colregs_compliance_rate'])} "
                   f"| {'-' if ratio is None else f'{ratio:.3f}'} | {time.perf_counter() - t:.1f} |", flush=True)
+    for name, policy, kinds, reasons in failures:
+        print(f"{name} {policy}: compliant/encounters {kinds}; failures {reasons}")
 
 
 if __name__ == "__main__":
