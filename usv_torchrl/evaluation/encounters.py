@@ -28,10 +28,14 @@ beginning; near misses and contact over the whole episode):
   including the first step at which the vessel's clearance is at most ``action_distance``
   (17(b): so close that the boat must act) or the risk of collision still exists with
   ``TCPA <= stand_on_action_time`` (17(a)(ii): the give-way vessel has apparently not acted);
-  for a crossing, no alteration to port at any time (17(c)); and no contact.
+  a step at which the boat keeps out of the way of another vessel (between the beginning and
+  the pass of a give-way, head-on or overtaking encounter) is not judged, and the course and speed
+  to keep after it are those the boat then has (a multi-vessel conflict: the duty to keep out of
+  the way prevails); for a crossing, no alteration to port up to the pass (17(c)); and no contact.
 
-How early a give-way alteration came is judged by the beginning: ``risk_horizon`` seconds ahead
-of the closest approach at the latest, when the alteration must not yet have been made.
+How early a give-way alteration came is judged by the beginning: at most ``risk_horizon`` seconds
+before the closest approach, the alteration must come after it. ``docs/metrics.md`` says why
+each definition is what it is.
 """
 
 from __future__ import annotations
