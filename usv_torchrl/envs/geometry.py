@@ -268,50 +268,73 @@ class ObstacleTensors:
         radius the point lies on the inflated surface, along the same direction. ``sd`` (the
         inflated signed distances of those obstacles) is needed only then.
         """
+        x, y = self.nearest_offsets_xy(p, idx.t().contiguous(), None if sd is None else sd.t().contiguous())
+        return torch.stack((x.t(), y.t()), dim=-1)
+
+    def _take(self, table: torch.Tensor, idx_t: torch.Tensor) -> torch.Tensor:
+        """``table [B, M']`` at obstacle indices ``idx_t [K, N]`` (boat ``j``'s map: row ``j``, or 0) -> ``[K, N]``."""
+        if table.shape[0] == 1:
+            return table[0].take(idx_t)
+        rows = torch.arange(idx_t.shape[1], device=idx_t.device) * table.shape[1]
+        return table.reshape(-1).take(idx_t + rows)
+
+    def nearest_offsets_xy(
+        self, p: torch.Tensor, idx_t: torch.Tensor, sd_t: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """:meth:`nearest_offsets` with the slot axis first: ``idx_t [K, N]`` in, the x and y
+        components ``[K, N]`` out (``sd_t [K, N]`` likewise).
+
+        Boats are the innermost axis, so every element-wise op runs over long contiguous rows
+        (an ``[N, K, 2]`` layout spends most of its time on inner loops of length 2 or K). The
+        values are those of the same formulas, bit for bit.
+        """
         mc, mr, mp = self.n_circles, self.n_rects, self.n_polygons
-        pk = p.unsqueeze(1)  # [N, 1, 2]
+        px, py = p[:, 0], p[:, 1]
         offs, kinds = [], []
         if mc:
-            i = idx.clamp(max=mc - 1)
-            d = pk - self._gather(self.circle_center, i)
-            n = d.norm(dim=-1, keepdim=True)
-            r = self._gather(self.circle_radius, i).unsqueeze(-1)
-            offs.append(-d * (n - r) / n.clamp_min(_EPS))
-            kinds.append(idx < mc)
+            i = idx_t.clamp(max=mc - 1)
+            dx = px - self._take(self.circle_center[..., 0], i)
+            dy = py - self._take(self.circle_center[..., 1], i)
+            n = torch.stack((dx, dy), -1).norm(dim=-1)
+            r = self._take(self.circle_radius, i)
+            nr, nc = n - r, n.clamp_min(_EPS)
+            offs.append((-dx * nr / nc, -dy * nr / nc))
+            kinds.append(idx_t < mc)
         if mr:
-            i = (idx - mc).clamp(0, mr - 1)
-            c, h = self._gather(self.rect_center, i), self._gather(self.rect_half, i)
-            d = pk - c
-            q = d.abs() - h
-            outside = d.clamp(-h, h) - d
+            i = (idx_t - mc).clamp(0, mr - 1)
+            hx, hy = self._take(self.rect_half[..., 0], i), self._take(self.rect_half[..., 1], i)
+            dx = px - self._take(self.rect_center[..., 0], i)
+            dy = py - self._take(self.rect_center[..., 1], i)
+            qx, qy = dx.abs() - hx, dy.abs() - hy
             # Inside: the nearest point is on the edge of the least negative axis.
-            push = torch.where(d >= 0, -q, q)
-            axis_x = q[..., :1] >= q[..., 1:]
-            inside_off = torch.cat(
-                (torch.where(axis_x, push[..., :1], 0.0), torch.where(axis_x, 0.0, push[..., 1:])), dim=-1
-            )
-            is_inside = (q.amax(-1, keepdim=True) < 0)
-            offs.append(torch.where(is_inside, inside_off, outside))
-            kinds.append((idx >= mc) & (idx < mc + mr))
+            axis_x = qx >= qy
+            is_inside = torch.maximum(qx, qy) < 0
+            ox = torch.where(is_inside, torch.where(axis_x, torch.where(dx >= 0, -qx, qx), 0.0), dx.clamp(-hx, hx) - dx)
+            oy = torch.where(is_inside, torch.where(axis_x, 0.0, torch.where(dy >= 0, -qy, qy)), dy.clamp(-hy, hy) - dy)
+            offs.append((ox, oy))
+            kinds.append((idx_t >= mc) & (idx_t < mc + mr))
         if mp:
+            idx = idx_t.t()
             i = (idx - mc - mr).clamp(0, mp - 1)
             a, b = self._gather(self.poly_a, i), self._gather(self.poly_b, i)  # [N, K, E, 2]
-            pe = pk.unsqueeze(2)
+            pe = p[:, None, None, :]
             ab = b - a
             t = (((pe - a) * ab).sum(-1) / (ab * ab).sum(-1).clamp_min(_EPS)).clamp(0.0, 1.0)
             to_edge = a + t.unsqueeze(-1) * ab - pe
             arg = (to_edge * to_edge).sum(-1).argmin(-1)
-            offs.append(torch.gather(to_edge, 2, arg[..., None, None].expand(*arg.shape, 1, 2)).squeeze(2))
-            kinds.append(idx >= mc + mr)
+            off = torch.gather(to_edge, 2, arg[..., None, None].expand(*arg.shape, 1, 2)).squeeze(2)
+            offs.append((off[..., 0].t(), off[..., 1].t()))
+            kinds.append(idx_t >= mc + mr)
         if not offs:
-            return p.new_zeros((*idx.shape, 2))
-        off = offs[-1]
-        for o, k in zip(offs[:-1], kinds[:-1]):
-            off = torch.where(k.unsqueeze(-1), o, off)
-        if self._has_safety and sd is not None:
-            s = self._gather(self.safety_radius.unsqueeze(-1).expand(-1, self.n_obstacles), idx)
-            off = off * (sd / (sd + s).clamp_min(_EPS)).clamp_min(0.0).unsqueeze(-1)
-        return off
+            return p.new_zeros(idx_t.shape), p.new_zeros(idx_t.shape)
+        ox, oy = offs[-1]
+        for (x, y), k in zip(offs[:-1], kinds[:-1]):
+            ox, oy = torch.where(k, x, ox), torch.where(k, y, oy)
+        if self._has_safety and sd_t is not None:
+            s = self._take(self.safety_radius.unsqueeze(-1).expand(-1, self.n_obstacles), idx_t)
+            f = (sd_t / (sd_t + s).clamp_min(_EPS)).clamp_min(0.0)
+            ox, oy = ox * f, oy * f
+        return ox, oy
 
     def _polygon_signed_distance(self, p: torch.Tensor):
         a, b = self.poly_a, self.poly_b  # [B, Mp, E, 2]

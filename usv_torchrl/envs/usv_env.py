@@ -445,27 +445,25 @@ class USVEnv(EnvBase):
             target, remaining = self._routes.query(p, map_index, direction, cfg.guidance_lookahead)
             to_goal = target - p
             dist, aim = remaining.unsqueeze(-1), to_goal.norm(dim=-1, keepdim=True)
+        n, m = sd.shape
+        # Every part is written into its columns of one preallocated output (no concatenation).
+        obs = sd.new_empty((n, self.observation_dim))
+        torch.div(speed, self.limits.max_speed, out=obs[:, 0])
+        torch.div(omega, self.limits.max_angular_velocity, out=obs[:, 1])
         goal_body = _body_frame(to_goal, cos, sin)
+        torch.mul(goal_body, scale, out=obs[:, 2:4])
+        torch.mul(dist, scale, out=obs[:, 4:5])
+        torch.div(goal_body, aim.clamp_min(1e-6), out=obs[:, 5:7])
         # Offsets to the four edges: (-x, 0), (W - x, 0), (0, -y), (0, H - y), rotated into the boat frame.
         ex = torch.cat((-p[:, :1], size[:, :1] - p[:, :1]), -1).unsqueeze(-1)  # [N, 2, 1]
         ey = torch.cat((-p[:, 1:], size[:, 1:] - p[:, 1:]), -1).unsqueeze(-1)
         rot_x = torch.stack((cos, -sin), -1).unsqueeze(1)  # body coords of the world x axis
         rot_y = torch.stack((sin, cos), -1).unsqueeze(1)
-        edges_body = torch.cat((ex * rot_x, ey * rot_y), 1).reshape(-1, 8)
-        own = torch.cat(
-            (
-                speed.unsqueeze(-1) / self.limits.max_speed,
-                omega.unsqueeze(-1) / self.limits.max_angular_velocity,
-                goal_body * scale,
-                dist * scale,
-                goal_body / aim.clamp_min(1e-6),
-            ),
-            dim=-1,
-        )
-        n, m = sd.shape
+        torch.mul((ex * rot_x).view(n, 4), scale, out=obs[:, 7:11])
+        torch.mul((ey * rot_y).view(n, 4), scale, out=obs[:, 11:15])
         min_clearance = None
-        parts = [own, edges_body * scale]
         k_eff = min(self.k, m)
+        col = len(OBSERVATION_FIELDS)
         if k_eff:
             sensed = sd if math.isinf(cfg.sensor_range) else torch.where(sd <= cfg.sensor_range, sd, math.inf)
             if k_eff < m:
@@ -475,27 +473,31 @@ class USVEnv(EnvBase):
             if math.isinf(cfg.sensor_range):
                 min_clearance = clear[:, 0]
             obstacles = self._obstacles if rows is None or not self._per_boat_maps else self._obstacles.index_maps(rows)
-            off = obstacles.nearest_offsets(p, idx, clear)
+            # Slot-major [K, N] from here on: boats innermost (see ObstacleTensors.nearest_offsets_xy).
+            clear = clear.t().contiguous()
+            ox, oy = obstacles.nearest_offsets_xy(p, idx.t().contiguous(), clear)
             valid = torch.isfinite(clear)
+            block = obs[:, col:col + 4 * k_eff].view(n, k_eff, 4)  # [N, K, 4] view of the columns
             # where, not a product: an absent slot's offset can be NaN (inf / inf with a safety radius).
-            off_body = torch.where(valid.unsqueeze(-1), _body_frame(off, cos, sin), 0.0)
-            clear = torch.where(valid, clear, cfg.padding_clearance)
-            block = torch.cat(
-                (off_body * scale, (clear * scale).unsqueeze(-1), valid.unsqueeze(-1).to(sd.dtype)), dim=-1
-            )
-            parts.append(block.flatten(1))  # (not reshape(n, -1): n may be 0 in a partial reset)
+            torch.mul(torch.where(valid, cos * ox + sin * oy, 0.0), scale, out=block[..., 0].t())
+            torch.mul(torch.where(valid, -sin * ox + cos * oy, 0.0), scale, out=block[..., 1].t())
+            torch.mul(torch.where(valid, clear, cfg.padding_clearance), scale, out=block[..., 2].t())
+            block[..., 3].t().copy_(valid)
+            col += 4 * k_eff
         if self.k > k_eff:
             pad = torch.tensor([0.0, 0.0, cfg.padding_clearance * scale, 0.0], device=self.device)
-            parts.append(pad.repeat(n, self.k - k_eff))
+            obs[:, col:col + 4 * (self.k - k_eff)] = pad.repeat(self.k - k_eff)
+            col += 4 * (self.k - k_eff)
         if self.k_vessels or cfg.observe_current:
             current = self._current_at(p, map_index)
             if self.k_vessels:
-                parts.append(self._vessel_block(p, heading, speed, current, map_index, rows))
+                obs[:, col:col + 7 * self.k_vessels] = self._vessel_block(p, heading, speed, current, map_index, rows)
+                col += 7 * self.k_vessels
             if cfg.observe_current:
-                parts.append(_body_frame(current, cos, sin) / self.limits.max_speed)
+                torch.div(_body_frame(current, cos, sin), self.limits.max_speed, out=obs[:, col:col + 2])
         if min_clearance is None:
             min_clearance = sd.amin(-1) if m else torch.full((n,), math.inf, device=self.device)
-        return torch.cat(parts, dim=-1), min_clearance
+        return obs, min_clearance
 
     def _vessel_block(self, p, heading, speed, current, map_index, rows) -> torch.Tensor:
         """The ``k_vessels`` vessel slots ``[n, 7 k_vessels]`` (see ``VESSEL_FIELDS``)."""
@@ -582,10 +584,35 @@ class USVEnv(EnvBase):
         n = self.batch_size[0]
         partial = tensordict is not None and "_reset" in tensordict.keys()
         rows = tensordict.get("_reset").reshape(n) if partial else torch.ones(n, dtype=torch.bool, device=self.device)
+        false = torch.zeros(n, dtype=torch.bool, device=self.device)
+        zero = torch.zeros(n, device=self.device)
+        if partial:
+            idx, values = self._reset_rows(rows)
+            # EnvBase keeps the other rows of the output from the previous step, so those rows of
+            # ``obs`` and ``min_clearance`` are never read.
+            obs = torch.zeros(n, self.observation_dim, device=self.device).index_copy_(0, idx, values["observation"])
+            min_clearance = zero.clone().index_copy_(0, idx, values["min_clearance"].squeeze(-1))
+        else:
+            self._reset_state(rows)
+            sd = self._obstacles.signed_distance(self._position)
+            self._clearance = sd
+            obs, min_clearance = self._observe(sd)
+            if self._routes is not None:  # the route length to go (obs[:, 4])
+                self._goal_distance = obs[:, 4] * self.config.obs_scale
+        out = self._output(obs, min_clearance, false, false, zero, zero)
+        out.update(self._traffic_output(false))
+        out["done"] = false.unsqueeze(-1).clone()
+        out["terminated"] = false.unsqueeze(-1).clone()
+        out["truncated"] = false.unsqueeze(-1).clone()
+        return TensorDict(out, batch_size=self.batch_size, device=self.device)
+
+    def _reset_state(self, rows: torch.Tensor) -> None:
+        """Boats ``rows`` (bool mask) back to their starts (new maps first, with per-reset sampling)."""
         if self.config.map_sampling == "per_reset":
             self._resample_maps(rows)
         self._refresh_endpoints(rows)
         r2 = rows.unsqueeze(-1)
+        # New tensors, not in-place writes: earlier outputs hold views of the state.
         self._position = torch.where(r2, self._start, self._position)
         self._heading = torch.where(rows, self._initial_heading(rows), self._heading)
         self._speed = torch.where(rows, 0.0, self._speed)
@@ -595,29 +622,82 @@ class USVEnv(EnvBase):
             self._reset_vessels(rows)
         if self._routes is None:
             self._goal_distance = (self._goal - self._position).norm(dim=-1)
-        if partial and self._obstacles.n_maps == 1 and n > 1:
-            # Only the reset boats need new distances: EnvBase keeps the other rows of the
-            # output from the previous step, so those rows of ``obs`` are never read.
-            idx = rows.nonzero(as_tuple=True)[0]
+
+    def _reset_rows(self, rows: torch.Tensor) -> tuple[torch.Tensor, dict]:
+        """Reset boats ``rows`` (bool mask, not all False): their indices and their rows of the
+        reset output, ``{key: [len(idx), ...]}`` (nested keys as tuples)."""
+        n = self.batch_size[0]
+        self._reset_state(rows)
+        idx = rows.nonzero(as_tuple=True)[0]
+        if self._obstacles.n_maps == 1 and n > 1:
+            # Only the reset boats need new distances and observations.
             sd_rows = self._obstacles.signed_distance(self._position[idx])
             self._clearance = self._clearance.index_copy(0, idx, sd_rows)
             obs_rows, min_rows = self._observe(sd_rows, rows=idx)
-            obs = torch.zeros(n, self.observation_dim, device=self.device).index_copy_(0, idx, obs_rows)
-            min_clearance = torch.zeros(n, device=self.device).index_copy_(0, idx, min_rows)
         else:
             sd = self._obstacles.signed_distance(self._position)
             self._clearance = sd
             obs, min_clearance = self._observe(sd)
+            obs_rows, min_rows = obs[idx], min_clearance[idx]
         if self._routes is not None:  # the route length to go (obs[:, 4]; other rows: unchanged)
-            self._goal_distance = torch.where(rows, obs[:, 4] * self.config.obs_scale, self._goal_distance)
-        false = torch.zeros(n, dtype=torch.bool, device=self.device)
-        zero = torch.zeros(n, device=self.device)
-        out = self._output(obs, min_clearance, false, false, zero, zero)
-        out.update(self._traffic_output(false))
-        out["done"] = false.unsqueeze(-1).clone()
-        out["terminated"] = false.unsqueeze(-1).clone()
-        out["truncated"] = false.unsqueeze(-1).clone()
-        return TensorDict(out, batch_size=self.batch_size, device=self.device)
+            self._goal_distance = self._goal_distance.index_copy(0, idx, obs_rows[:, 4] * self.config.obs_scale)
+        k = idx.shape[0]
+        false = torch.zeros(k, 1, dtype=torch.bool, device=self.device)
+        zero = torch.zeros(k, 1, device=self.device)
+        values = {
+            "observation": obs_rows,
+            "position": self._position[idx],
+            "heading": self._heading[idx].unsqueeze(-1),
+            "speed": self._speed[idx].unsqueeze(-1),
+            "angular_velocity": self._angular_velocity[idx].unsqueeze(-1),
+            "direction": self._direction[idx].unsqueeze(-1),
+            "success": false,
+            "collision": false,
+            "min_clearance": min_rows.unsqueeze(-1),
+            "heading_change": zero,
+            "forward_distance": zero,
+            "step_count": self._steps[idx].unsqueeze(-1),
+            "done": false,
+            "terminated": false,
+            "truncated": false,
+        }
+        names = REWARD_TERMS + (COLREG_REWARD_TERMS if self._vessels is not None else ())
+        values.update({("reward_terms", name): zero for name in names})
+        if self._vessels is not None:
+            traffic = self._traffic_output(torch.zeros(n, dtype=torch.bool, device=self.device))
+            values.update({key: value[idx] for key, value in traffic.items()})
+        return idx, values
+
+    def maybe_reset(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """``EnvBase.maybe_reset`` with the same result, at the cost of the done rows only.
+
+        EnvBase resets through ``_reset`` (an output over all boats) and merges it with a
+        ``where`` over every entry and every boat; here the done boats' rows of the reset output
+        are written into copies of the entries (copies: the trajectory holds the old tensors). As in
+        EnvBase, entries the reset does not produce (the action) are zeroed in the done rows.
+        """
+        n = self.batch_size[0]
+        done = tensordict.get("done", None)
+        leaves = dict(tensordict.items(include_nested=True, leaves_only=True))
+        if (done is None or "_reset" in tensordict.keys() or tensordict.batch_size != self.batch_size
+                or not all(isinstance(v, torch.Tensor) for v in leaves.values())):
+            return super().maybe_reset(tensordict)
+        rows = done.reshape(n)
+        if not rows.any():
+            return tensordict
+        idx, values = self._reset_rows(rows)
+        for key, old in leaves.items():
+            new = old.clone()
+            value = values.get(key)
+            if value is None:
+                new.index_fill_(0, idx, 0)
+            else:
+                new.index_copy_(0, idx, value.to(new.dtype))
+            tensordict.set(key, new)
+        for key, value in values.items():
+            if key not in leaves:
+                tensordict.set(key, value.new_zeros((n, *value.shape[1:])).index_copy_(0, idx, value))
+        return tensordict
 
     @property
     def map_pool_limit(self) -> int:
