@@ -89,6 +89,7 @@ class ObstacleTensors:
     safety_radius: torch.Tensor  # [B]
     has_padding: bool
     _safety_flag: bool | None = None
+    _planes_cache: dict | None = None
 
     @property
     def n_maps(self) -> int:
@@ -203,6 +204,7 @@ class ObstacleTensors:
             getattr(self, name)[rows] = getattr(other, name)
         self.has_padding = self.has_padding or other.has_padding
         self._safety_flag = None
+        self._planes_cache = None
 
     def index_maps(self, rows: torch.Tensor) -> "ObstacleTensors":
         """A new set holding the maps ``rows`` (gather along the map axis)."""
@@ -222,15 +224,14 @@ class ObstacleTensors:
         Negative inside; padding gets ``+inf``. Written axis by axis on ``[N, M]`` tensors
         (no ``[N, M, 2]`` intermediates): this is the hottest function of the simulator.
         """
-        px, py = p[:, 0:1], p[:, 1:2]
+        px, py = p[:, 0:1].contiguous(), p[:, 1:2].contiguous()
+        pl = self._planes
         sds = []
         if self.n_circles:
-            c = self.circle_center
-            sds.append(torch.hypot(px - c[..., 0], py - c[..., 1]) - self.circle_radius)
+            sds.append(torch.hypot(px - pl["circle_x"], py - pl["circle_y"]) - self.circle_radius)
         if self.n_rects:
-            c, h = self.rect_center, self.rect_half
-            qx = (px - c[..., 0]).abs_().sub_(h[..., 0])
-            qy = (py - c[..., 1]).abs_().sub_(h[..., 1])
+            qx = (px - pl["rect_x"]).abs_().sub_(pl["half_x"])
+            qy = (py - pl["rect_y"]).abs_().sub_(pl["half_y"])
             inner = torch.maximum(qx, qy).clamp_max_(0.0)
             sds.append(torch.hypot(qx.clamp_min_(0.0), qy.clamp_min_(0.0)).add_(inner))
         if self.n_polygons:
@@ -243,6 +244,18 @@ class ObstacleTensors:
         if self.has_padding:
             sd = sd + self._padding_inf
         return sd
+
+    @property
+    def _planes(self) -> dict[str, torch.Tensor]:
+        """The x and y components of the circle / rect tables as contiguous ``[B, M']`` tensors
+        (element-wise ops on strided component views run several times slower)."""
+        if self._planes_cache is None:
+            self._planes_cache = {
+                "circle_x": self.circle_center[..., 0].contiguous(), "circle_y": self.circle_center[..., 1].contiguous(),
+                "rect_x": self.rect_center[..., 0].contiguous(), "rect_y": self.rect_center[..., 1].contiguous(),
+                "half_x": self.rect_half[..., 0].contiguous(), "half_y": self.rect_half[..., 1].contiguous(),
+            }
+        return self._planes_cache
 
     @property
     def _has_safety(self) -> bool:
@@ -289,12 +302,12 @@ class ObstacleTensors:
         values are those of the same formulas, bit for bit.
         """
         mc, mr, mp = self.n_circles, self.n_rects, self.n_polygons
-        px, py = p[:, 0], p[:, 1]
+        px, py = p[:, 0].contiguous(), p[:, 1].contiguous()
         offs, kinds = [], []
         if mc:
             i = idx_t.clamp(max=mc - 1)
-            dx = px - self._take(self.circle_center[..., 0], i)
-            dy = py - self._take(self.circle_center[..., 1], i)
+            dx = px - self._take(self._planes["circle_x"], i)
+            dy = py - self._take(self._planes["circle_y"], i)
             n = torch.stack((dx, dy), -1).norm(dim=-1)
             r = self._take(self.circle_radius, i)
             nr, nc = n - r, n.clamp_min(_EPS)
@@ -302,9 +315,10 @@ class ObstacleTensors:
             kinds.append(idx_t < mc)
         if mr:
             i = (idx_t - mc).clamp(0, mr - 1)
-            hx, hy = self._take(self.rect_half[..., 0], i), self._take(self.rect_half[..., 1], i)
-            dx = px - self._take(self.rect_center[..., 0], i)
-            dy = py - self._take(self.rect_center[..., 1], i)
+            pl = self._planes
+            hx, hy = self._take(pl["half_x"], i), self._take(pl["half_y"], i)
+            dx = px - self._take(pl["rect_x"], i)
+            dy = py - self._take(pl["rect_y"], i)
             qx, qy = dx.abs() - hx, dy.abs() - hy
             # Inside: the nearest point is on the edge of the least negative axis.
             axis_x = qx >= qy
@@ -375,9 +389,13 @@ class ObstacleTensors:
         hit = (sd1 <= 0).any(-1) if end_hit is None else end_hit
         # Pairs with an end point inside are hits already; including them below is harmless.
         maybe = (sd0 + sd1) <= seg_len.unsqueeze(-1)
-        idx_n, idx_m = maybe.nonzero(as_tuple=True)
-        if idx_n.numel() == 0:
+        # The pairs in the same (row-major) order as maybe.nonzero(), found among the few rows
+        # with any candidate (a nonzero over all N x M is the slowest op of the test).
+        rows = maybe.any(-1).nonzero(as_tuple=True)[0]
+        if rows.numel() == 0:
             return hit
+        sub_n, idx_m = maybe[rows].nonzero(as_tuple=True)
+        idx_n = rows[sub_n]
         idx_b = idx_n if self.n_maps > 1 else torch.zeros_like(idx_n)
         a = self.edge_a[idx_b, idx_m]  # [P, E', 2]
         b = self.edge_b[idx_b, idx_m]

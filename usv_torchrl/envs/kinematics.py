@@ -117,8 +117,10 @@ def integrate(
     half = 0.5 * heading_change
     forward_distance = speed * dt * torch.sinc(half / math.pi)  # torch.sinc(x) = sin(pi x) / (pi x)
     mid = heading + half
-    position = position + forward_distance.unsqueeze(-1) * torch.stack((mid.cos(), mid.sin()), dim=-1)
+    x = position[:, 0] + forward_distance * mid.cos()
+    y = position[:, 1] + forward_distance * mid.sin()
     if current is not None:
-        position = position + current * dt
+        x, y = x + current[:, 0] * dt, y + current[:, 1] * dt
+    position = torch.stack((x, y), dim=-1)
     heading = wrap_angle(heading + heading_change)
     return position, heading, speed, angular_velocity, heading_change, forward_distance

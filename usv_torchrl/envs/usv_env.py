@@ -455,12 +455,11 @@ class USVEnv(EnvBase):
         torch.mul(dist, scale, out=obs[:, 4:5])
         torch.div(goal_body, aim.clamp_min(1e-6), out=obs[:, 5:7])
         # Offsets to the four edges: (-x, 0), (W - x, 0), (0, -y), (0, H - y), rotated into the boat frame.
-        ex = torch.cat((-p[:, :1], size[:, :1] - p[:, :1]), -1).unsqueeze(-1)  # [N, 2, 1]
-        ey = torch.cat((-p[:, 1:], size[:, 1:] - p[:, 1:]), -1).unsqueeze(-1)
-        rot_x = torch.stack((cos, -sin), -1).unsqueeze(1)  # body coords of the world x axis
-        rot_y = torch.stack((sin, cos), -1).unsqueeze(1)
-        torch.mul((ex * rot_x).view(n, 4), scale, out=obs[:, 7:11])
-        torch.mul((ey * rot_y).view(n, 4), scale, out=obs[:, 11:15])
+        # The world x axis is (cos, -sin) in the boat frame, the y axis (sin, cos).
+        px, py, neg_sin = p[:, 0], p[:, 1], -sin
+        for c, (offset, axis) in enumerate(((-px, cos), (-px, neg_sin), (size[:, 0] - px, cos), (size[:, 0] - px, neg_sin),
+                                            (-py, sin), (-py, cos), (size[:, 1] - py, sin), (size[:, 1] - py, cos))):
+            torch.mul(offset * axis, scale, out=obs[:, 7 + c])
         min_clearance = None
         k_eff = min(self.k, m)
         col = len(OBSERVATION_FIELDS)
@@ -760,7 +759,7 @@ class USVEnv(EnvBase):
             vessel_hit = (swept_vessel_hits(p0, p1, q0, self._vessel_position, reach) & tables.valid).any(-1)
         obs, min_clearance = self._observe(sd1)
         size = self._pool_size[self._map_index] if self._per_boat_maps else self._pool_size[:1]
-        outside = ((p1 < 0) | (p1 > size)).any(-1)
+        outside = (p1[:, 0] < 0) | (p1[:, 0] > size[:, 0]) | (p1[:, 1] < 0) | (p1[:, 1] > size[:, 1])
         hit = self._obstacles.swept_hits(p0, p1, self._clearance, sd1, forward, end_hit=min_clearance <= 0) | outside
         if vessel_hit is not None:
             hit = hit | vessel_hit
@@ -805,17 +804,19 @@ class USVEnv(EnvBase):
 
     def _goal_entry(self, p0: torch.Tensor, p1: torch.Tensor, goal: torch.Tensor):
         """Whether segment ``p0 -> p1`` enters the goal disk, and the end point cut at the entry."""
-        d = p1 - p0
-        f = p0 - goal
-        a = (d * d).sum(-1).clamp_min(1e-12)
-        b = 2.0 * (d * f).sum(-1)
-        c = (f * f).sum(-1) - self.goal_radius**2
+        # Component by component ([N] tensors, not [N, 2]: the same values, several times faster).
+        x0, y0, x1, y1 = p0[:, 0], p0[:, 1], p1[:, 0], p1[:, 1]
+        dx, dy = x1 - x0, y1 - y0
+        fx, fy = x0 - goal[:, 0], y0 - goal[:, 1]
+        a = (dx * dx + dy * dy).clamp_min(1e-12)
+        b = 2.0 * (dx * fx + dy * fy)
+        c = (fx * fx + fy * fy) - self.goal_radius**2
         disc = b * b - 4.0 * a * c
         t = (-b - disc.clamp_min(0.0).sqrt()) / (2.0 * a)
         reached = (disc >= 0) & (t <= 1.0) & ((t >= 0.0) | (c <= 0))
         t = t.clamp(0.0, 1.0)
-        p_entry = p0 + t.unsqueeze(-1) * d
-        return reached, torch.where(reached.unsqueeze(-1), p_entry, p1)
+        entry = torch.stack((torch.where(reached, x0 + t * dx, x1), torch.where(reached, y0 + t * dy, y1)), -1)
+        return reached, entry
 
     def _set_seed(self, seed: int | None) -> None:
         if seed is None:
