@@ -5,6 +5,9 @@
     .venv/bin/python benchmarks/env_throughput.py --profile  # + where the time goes at N = 8192
     .venv/bin/python benchmarks/env_throughput.py --threads 2 1  # one set of tables per thread count
     .venv/bin/python benchmarks/env_throughput.py --traffic  # + 8 vessels and a current per map (issue #13)
+    .venv/bin/python benchmarks/env_throughput.py --generalist  # + the route-guided generalist's env (K=8)
+    .venv/bin/python benchmarks/env_throughput.py --floor  # + a zero-cost env through the same rollout
+    .venv/bin/python benchmarks/env_throughput.py --compare 41ecf65  # + that commit and this tree, interleaved
 
 Measured, for each scenario, boat count ``N`` and observation size ``K`` (5 nearest or all):
 
@@ -17,7 +20,19 @@ Measured, for each scenario, boat count ``N`` and observation size ``K`` (5 near
 With ``--traffic`` each scenario also runs (K = 5 only) with 8 seeded vessels
 (``random_traffic``, every encounter kind), a current (uniform drift + 2 Rankine vortices) and
 the observation of both (``k_vessels=3``, ``observe_current``); the target there (issue #13) is
-``_step`` at N = 8192 >= 500,000/s.
+``_step`` at N = 8192 >= 500,000/s. ``--generalist`` adds the route-guided generalist's env
+(``env_probe.GENERALIST_OPTIONS``: per-reset generated maps, route guidance, K = 8) on a pool of
+``env_probe.GENERALIST_MAPS`` generated maps.
+
+``--floor`` runs a stand-in whose ``_step`` only clones a stored output (no dones, so no resets)
+through the same ``rollout``: what TorchRL's loop, ``step_mdp`` and the final stacking cost on
+their own, the ceiling for any environment with these output keys. ``--compare REV`` extracts
+commit ``REV`` (``git archive``) and measures it and this tree alternately, each run a fresh
+process (``env_probe.py``), at the largest N, for the paper map (K = 5) and, with ``--traffic`` /
+``--generalist``, those configurations: before/after on the same machine in the same minutes.
+
+Beside each wall-clock figure the table gives env-steps per CPU-second of the process
+(``time.process_time``): on a machine shared with other jobs it moves far less with their load.
 
 Each figure is env-steps/s (boat-steps: ``N x T / seconds``), the best of ``--repeats`` runs of
 about ``--seconds`` each after a warm-up; the median is shown beside it. The script prints
@@ -27,11 +42,13 @@ markdown.
 from __future__ import annotations
 
 import argparse
-import dataclasses
+import json
 import os
 import platform
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -40,23 +57,18 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from env_probe import GENERALIST_MAPS, TRAFFIC_OPTIONS, make_env, with_traffic  # noqa: E402
 from tensordict import TensorDict  # noqa: E402
 
 from usv_torchrl.envs import USVEnv, USVGymEnv  # noqa: E402
 from usv_torchrl.envs.gym_env import resolve_scenario  # noqa: E402
-from usv_torchrl.scenario import Current, Scenario, Vortex, random_traffic  # noqa: E402
 
 TARGET_ROLLOUT_8192 = 2_000_000
 TARGET_RATIO = 300
 TARGET_TRAFFIC_STEP_8192 = 500_000
-TRAFFIC_OPTIONS = {"k_nearest": 5, "k_vessels": 3, "observe_current": True}
-
-
-def with_traffic(scenario: Scenario) -> Scenario:
-    """``scenario`` with 8 seeded vessels and a current (a drift and two vortices, <= 0.4 m/s)."""
-    w, h = scenario.size
-    current = Current((0.05, 0.0), (Vortex((0.3 * w, 0.6 * h), 1.5, 1.5), Vortex((0.7 * w, 0.3 * h), -1.5, 1.5)))
-    return random_traffic(dataclasses.replace(scenario, current=current), seed=0, n_vessels=8)
+#: A rollout's stacked output is kept under this many bytes (T is cut to fit): the output of
+#: N = 8192 boats is ~0.5 kB per boat-step, so an uncapped T of 5000 would need ~20 GB.
+ROLLOUT_BYTES = 1.5e9
 
 
 def cpu_model() -> str:
@@ -103,21 +115,39 @@ def bench_step(env: USVEnv, seconds: float, repeats: int) -> tuple[float, float]
     return timed(run, n, seconds, repeats)
 
 
-def bench_rollout(env: USVEnv, seconds: float, repeats: int) -> tuple[float, float]:
+def bench_rollout(env: USVEnv, seconds: float, repeats: int) -> tuple[float, float, float]:
+    """Best and median wall-clock env-steps/s of ``env.rollout(T)``, and the best per CPU-second."""
     n = env.batch_size[0]
     env.reset()
     # T steps per rollout call: calibrate on a short rollout so one call takes ~seconds.
     env.rollout(5, break_when_any_done=False)
     t0 = time.perf_counter()
-    env.rollout(10, break_when_any_done=False)
+    td = env.rollout(10, break_when_any_done=False)
     per_step = (time.perf_counter() - t0) / 10
-    t = int(min(max(seconds / per_step, 10), 5000))
-    rates = []
+    per_step_bytes = td.bytes() / 10
+    del td
+    t = int(min(max(seconds / per_step, 10), 5000, max(ROLLOUT_BYTES / per_step_bytes, 10)))
+    rates, cpu = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         env.rollout(t, break_when_any_done=False)
         rates.append(n * t / (time.perf_counter() - t0))
-    return max(rates), statistics.median(rates)
+        cpu.append(n * t / (time.process_time() - c0))
+    return max(rates), statistics.median(rates), max(cpu)
+
+
+class _FloorEnv(USVEnv):
+    """``USVEnv``'s specs and output keys, with a ``_step`` that only clones a stored output."""
+
+    def _step(self, tensordict):
+        return self._floor_output.clone()
+
+
+def bench_floor(scenario, n: int, seconds: float, repeats: int) -> tuple[float, float, float]:
+    env = _FloorEnv(scenario, batch_size=[n])
+    env._floor_output = USVEnv._step(env, env.rand_action(env.reset()))
+    env._floor_output["done"].zero_(), env._floor_output["terminated"].zero_(), env._floor_output["truncated"].zero_()
+    return bench_rollout(env, seconds, repeats)
 
 
 def bench_gym(scenario, k, seconds: float, repeats: int) -> tuple[float, float]:
@@ -206,8 +236,8 @@ def run_tables(args, seconds: float, repeats: int, threads: int) -> None:
     ks = [("5", 5), ("all", None)]
     results: dict[tuple, tuple[float, float]] = {}
     small = min(args.sizes)
-    print("| scenario | K | N | `_step` | rollout | rollout / N=1 |")
-    print("|---|---|---:|---:|---:|---:|")
+    print("| scenario | K | N | `_step` | rollout | rollout per CPU-s | rollout / N=1 |")
+    print("|---|---|---:|---:|---:|---:|---:|")
     for name in args.scenarios:
         sc = resolve_scenario(name)
         for k_label, k in ks:
@@ -222,7 +252,7 @@ def run_tables(args, seconds: float, repeats: int, threads: int) -> None:
                 base = results.get((name, k_label, small, "rollout"))
                 ratio = f"{r[0] / base[0]:,.0f}x" if base else ""
                 print(f"| {name} ({sc.n_obstacles} obst.) | {k_label} | {n} | {fmt(s[0])} ({fmt(s[1])}) | "
-                      f"{fmt(r[0])} ({fmt(r[1])}) | {ratio} |", flush=True)
+                      f"{fmt(r[0])} ({fmt(r[1])}) | {fmt(r[2])} | {ratio} |", flush=True)
                 del env
         if args.traffic:
             traffic = with_traffic(sc)
@@ -234,8 +264,21 @@ def run_tables(args, seconds: float, repeats: int, threads: int) -> None:
                 r = bench_rollout(env, seconds, repeats)
                 results[(name, "traffic", n, "step")] = s
                 print(f"| {name} + 8 vessels, current | 5, 3 vessels | {n} | {fmt(s[0])} ({fmt(s[1])}) | "
-                      f"{fmt(r[0])} ({fmt(r[1])}) | |", flush=True)
+                      f"{fmt(r[0])} ({fmt(r[1])}) | {fmt(r[2])} | |", flush=True)
                 del env
+    if args.generalist:
+        for n in args.sizes:
+            env = make_env("generalist", n)
+            s = bench_step(env, seconds, repeats)
+            r = bench_rollout(env, seconds, repeats)
+            print(f"| generalist: {GENERALIST_MAPS} generated maps, route-guided | 8 | {n} | "
+                  f"{fmt(s[0])} ({fmt(s[1])}) | {fmt(r[0])} ({fmt(r[1])}) | {fmt(r[2])} | |", flush=True)
+            del env
+    if args.floor:
+        n = max(args.sizes)
+        r = bench_floor(resolve_scenario(args.scenarios[0]), n, seconds, repeats)
+        print(f"| zero-cost stand-in, {args.scenarios[0]} output keys (TorchRL's share) | 5 | {n} | | "
+              f"{fmt(r[0])} ({fmt(r[1])}) | {fmt(r[2])} | |", flush=True)
 
     print("\n| scenario | K | gymnasium `step`, 1 boat (reset on done) |")
     print("|---|---|---:|")
@@ -263,9 +306,45 @@ def run_tables(args, seconds: float, repeats: int, threads: int) -> None:
               f"{fmt(TARGET_TRAFFIC_STEP_8192)}/s: {'met' if s8k >= TARGET_TRAFFIC_STEP_8192 else 'MISSED'} "
               f"({fmt(s8k)})")
     print(f"\nLoad average at the end: {load_average()}\n")
+    if args.compare:
+        compare(args, max(args.sizes), threads)
     if args.profile:
         profile_rollout(first, big, steps=10 if args.quick else 30)
         print()
+
+
+def compare(args, n: int, threads: int) -> None:
+    """Commit ``args.compare`` and this tree, alternately, each run a fresh ``env_probe.py`` process."""
+    here = Path(__file__).resolve().parents[1]
+    configs = ["paper_k5"] + ["traffic"] * args.traffic + ["generalist"] * args.generalist
+    steps = args.compare_steps
+    with tempfile.TemporaryDirectory(prefix="env_compare_") as old:
+        archive = subprocess.run(["git", "-C", str(here), "archive", args.compare], check=True, capture_output=True)
+        subprocess.run(["tar", "-x", "-C", old], input=archive.stdout, check=True)
+        rev = subprocess.run(["git", "-C", str(here), "rev-parse", "--short", args.compare], check=True,
+                             capture_output=True, text=True).stdout.strip()
+        print(f"\n#### {rev} vs this tree, interleaved (N={n}, rollout({steps}), {threads} thread(s), "
+              f"{args.compare_rounds} rounds of one fresh process each)\n")
+        print(f"- load average at start: {load_average()}\n")
+        print(f"| configuration | {rev}: best (median) | {rev}: per CPU-s | this tree: best (median) | "
+              f"this tree: per CPU-s | speed-up (wall, CPU) |")
+        print("|---|---:|---:|---:|---:|---:|")
+        for config in configs:
+            runs: dict[str, list[dict]] = {"old": [], "new": []}
+            for i in range(args.compare_rounds):
+                for which in (("old", "new") if i % 2 == 0 else ("new", "old")):
+                    root = old if which == "old" else str(here)
+                    cmd = [sys.executable, str(here / "benchmarks" / "env_probe.py"), "--root", root,
+                           "--config", config, "--n", str(n), "--steps", str(steps), "--threads", str(threads)]
+                    out = subprocess.run(cmd, check=True, capture_output=True, text=True, cwd=root).stdout
+                    runs[which].append(json.loads(out.strip().splitlines()[-1]))
+            o, w = runs["old"], runs["new"]
+            ob, nb = max(r["best"] for r in o), max(r["best"] for r in w)
+            oc, nc = max(r["cpu_best"] for r in o), max(r["cpu_best"] for r in w)
+            om, nm = statistics.median(r["best"] for r in o), statistics.median(r["best"] for r in w)
+            print(f"| {config} | {fmt(ob)} ({fmt(om)}) | {fmt(oc)} | {fmt(nb)} ({fmt(nm)}) | {fmt(nc)} | "
+                  f"{nb / ob:.2f}x, {nc / oc:.2f}x |", flush=True)
+        print(f"\n- load average at the end: {load_average()}")
 
 
 def main(argv=None) -> int:
@@ -279,6 +358,14 @@ def main(argv=None) -> int:
     ap.add_argument("--scenarios", nargs="+", default=["paper_20x20", "map_25x25_80"])
     ap.add_argument("--traffic", action="store_true",
                     help="also measure each scenario with 8 vessels and a current (K=5, k_vessels=3, flow sensor)")
+    ap.add_argument("--generalist", action="store_true",
+                    help="also measure the route-guided generalist's env (generated maps, K=8)")
+    ap.add_argument("--floor", action="store_true",
+                    help="also run a zero-cost stand-in env through the same rollout (TorchRL's share)")
+    ap.add_argument("--compare", metavar="REV", default=None,
+                    help="also measure commit REV and this tree alternately at the largest N")
+    ap.add_argument("--compare-rounds", type=int, default=3, help="alternations of --compare (default 3)")
+    ap.add_argument("--compare-steps", type=int, default=60, help="rollout length of --compare (default 60)")
     ap.add_argument("--profile", action="store_true",
                     help="also profile rollout at the largest N on the first scenario")
     args = ap.parse_args(argv)

@@ -204,7 +204,9 @@ class ObstacleTensors:
             getattr(self, name)[rows] = getattr(other, name)
         self.has_padding = self.has_padding or other.has_padding
         self._safety_flag = None
-        self._planes_cache = None
+        if self._planes_cache is not None:  # per-reset maps: only the new rows change
+            for name, plane in other._planes.items():
+                self._planes_cache[name][rows] = plane
 
     def index_maps(self, rows: torch.Tensor) -> "ObstacleTensors":
         """A new set holding the maps ``rows`` (gather along the map axis)."""
@@ -250,10 +252,10 @@ class ObstacleTensors:
         """The x and y components of the circle / rect tables as contiguous ``[B, M']`` tensors
         (element-wise ops on strided component views run several times slower)."""
         if self._planes_cache is None:
+            tables = {"circle": self.circle_center, "rect": self.rect_center, "half": self.rect_half}
             self._planes_cache = {
-                "circle_x": self.circle_center[..., 0].contiguous(), "circle_y": self.circle_center[..., 1].contiguous(),
-                "rect_x": self.rect_center[..., 0].contiguous(), "rect_y": self.rect_center[..., 1].contiguous(),
-                "half_x": self.rect_half[..., 0].contiguous(), "half_y": self.rect_half[..., 1].contiguous(),
+                f"{name}_{axis}": table[..., i].clone(memory_format=torch.contiguous_format)
+                for name, table in tables.items() for i, axis in enumerate("xy")
             }
         return self._planes_cache
 
@@ -328,7 +330,7 @@ class ObstacleTensors:
             offs.append((ox, oy))
             kinds.append((idx_t >= mc) & (idx_t < mc + mr))
         if mp:
-            idx = idx_t.t()
+            idx = idx_t.t().contiguous()
             i = (idx - mc - mr).clamp(0, mp - 1)
             a, b = self._gather(self.poly_a, i), self._gather(self.poly_b, i)  # [N, K, E, 2]
             pe = p[:, None, None, :]

@@ -457,8 +457,9 @@ class USVEnv(EnvBase):
         # Offsets to the four edges: (-x, 0), (W - x, 0), (0, -y), (0, H - y), rotated into the boat frame.
         # The world x axis is (cos, -sin) in the boat frame, the y axis (sin, cos).
         px, py, neg_sin = p[:, 0], p[:, 1], -sin
-        for c, (offset, axis) in enumerate(((-px, cos), (-px, neg_sin), (size[:, 0] - px, cos), (size[:, 0] - px, neg_sin),
-                                            (-py, sin), (-py, cos), (size[:, 1] - py, sin), (size[:, 1] - py, cos))):
+        left, right, bottom, top = -px, size[:, 0] - px, -py, size[:, 1] - py
+        for c, (offset, axis) in enumerate(((left, cos), (left, neg_sin), (right, cos), (right, neg_sin),
+                                            (bottom, sin), (bottom, cos), (top, sin), (top, cos))):
             torch.mul(offset * axis, scale, out=obs[:, 7 + c])
         min_clearance = None
         k_eff = min(self.k, m)
