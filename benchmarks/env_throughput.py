@@ -213,9 +213,10 @@ def profile_rollout(scenario_name: str, n: int, steps: int) -> None:
         ("usv_env.py", "_step"), ("usv_env.py", "_observe"), ("geometry.py", "signed_distance"),
         ("geometry.py", "nearest_offsets"), ("geometry.py", "swept_hits"), ("kinematics.py", "integrate"),
         ("rewards.py", "reward_terms"), ("usv_env.py", "_output"), ("usv_env.py", "_goal_entry"),
-        ("common.py", "maybe_reset"), ("usv_env.py", "_reset"), ("utils.py", "_update_during_reset"),
+        ("common.py", "maybe_reset"), ("usv_env.py", "maybe_reset"), ("usv_env.py", "_reset_rows"),
+        ("usv_env.py", "_reset"), ("utils.py", "_update_during_reset"), ("geometry.py", "nearest_offsets_xy"),
         ("common.py", "_step_proc_data"), ("utils.py", "step_mdp"), ("_td.py", "__init__"),
-        ("common.py", "rand_action"),
+        ("common.py", "rand_action"), ("_torch_func.py", "_stack"),
     ]
     stats = st.stats  # {(file, line, name): (cc, nc, tt, ct, callers)}
     for fname, func in wanted:
@@ -376,7 +377,9 @@ def main(argv=None) -> int:
     import torchrl
 
     print("## Environment throughput\n")
-    env_vars = "".join(f"{k}={os.environ[k]} " for k in ("OMP_WAIT_POLICY", "OMP_NUM_THREADS") if k in os.environ)
+    knobs = ("OMP_WAIT_POLICY", "OMP_NUM_THREADS", "THP_MEM_ALLOC_ENABLE", "MALLOC_MMAP_THRESHOLD_",
+             "MALLOC_TRIM_THRESHOLD_", "MALLOC_TOP_PAD_")
+    env_vars = "".join(f"{k}={os.environ[k]} " for k in knobs if k in os.environ)
     print(f"- command: `{env_vars}.venv/bin/python {' '.join(sys.argv)}`")
     print(f"- CPU: {cpu_model()} ({os.cpu_count()} logical cores); "
           f"OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY', '(unset)')}")
