@@ -629,9 +629,10 @@ class USVEnv(EnvBase):
         n = self.batch_size[0]
         self._reset_state(rows)
         idx = rows.nonzero(as_tuple=True)[0]
-        if self._obstacles.n_maps == 1 and n > 1:
+        if n > 1:
             # Only the reset boats need new distances and observations.
-            sd_rows = self._obstacles.signed_distance(self._position[idx])
+            obstacles = self._obstacles if not self._per_boat_maps else self._obstacles.index_maps(idx)
+            sd_rows = obstacles.signed_distance(self._position[idx])
             self._clearance = self._clearance.index_copy(0, idx, sd_rows)
             obs_rows, min_rows = self._observe(sd_rows, rows=idx)
         else:
