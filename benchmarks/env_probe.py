@@ -72,16 +72,18 @@ def make_env(config: str, n: int, scenario: str = "paper_20x20", **extra):
     raise ValueError(f"config must be one of {CONFIGS}, got {config!r}")
 
 
-def measure_rollout(env, steps: int, repeats: int) -> dict[str, float]:
-    """``env.rollout(steps, break_when_any_done=False)`` with random actions after a warm-up:
-    env-steps/s, best and median wall-clock and best per CPU-second (``time.process_time``; on a
-    shared machine it counts only this process's time, so it moves less with the load)."""
+def measure_rollout(env, steps: int, repeats: int, warm_up: bool = True) -> dict[str, float]:
+    """``env.rollout(steps, break_when_any_done=False)`` with random actions (after a seeded warm-up
+    unless ``warm_up=False``: the caller has run the env already): env-steps/s, best and median
+    wall-clock and best per CPU-second (``time.process_time``; on a shared machine it counts only
+    this process's time, so it moves less with the load). ``env_throughput.py`` times with it too."""
     import torch
 
     n = env.batch_size[0]
-    env.set_seed(0)
-    torch.manual_seed(0)
-    env.rollout(5, break_when_any_done=False)
+    if warm_up:
+        env.set_seed(0)
+        torch.manual_seed(0)
+        env.rollout(5, break_when_any_done=False)
     wall, cpu = [], []
     for _ in range(repeats):
         c0, t0 = time.process_time(), time.perf_counter()

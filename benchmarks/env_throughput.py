@@ -57,7 +57,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from env_probe import GENERALIST_MAPS, TRAFFIC_OPTIONS, make_env, with_traffic  # noqa: E402
+from env_probe import GENERALIST_MAPS, TRAFFIC_OPTIONS, make_env, measure_rollout, with_traffic  # noqa: E402
 from tensordict import TensorDict  # noqa: E402
 
 from usv_torchrl.envs import USVEnv, USVGymEnv  # noqa: E402
@@ -117,7 +117,6 @@ def bench_step(env: USVEnv, seconds: float, repeats: int) -> tuple[float, float]
 
 def bench_rollout(env: USVEnv, seconds: float, repeats: int) -> tuple[float, float, float]:
     """Best and median wall-clock env-steps/s of ``env.rollout(T)``, and the best per CPU-second."""
-    n = env.batch_size[0]
     env.reset()
     # T steps per rollout call: calibrate on a short rollout so one call takes ~seconds.
     env.rollout(5, break_when_any_done=False)
@@ -127,13 +126,8 @@ def bench_rollout(env: USVEnv, seconds: float, repeats: int) -> tuple[float, flo
     per_step_bytes = td.bytes() / 10
     del td
     t = int(min(max(seconds / per_step, 10), 5000, max(ROLLOUT_BYTES / per_step_bytes, 10)))
-    rates, cpu = [], []
-    for _ in range(repeats):
-        c0, t0 = time.process_time(), time.perf_counter()
-        env.rollout(t, break_when_any_done=False)
-        rates.append(n * t / (time.perf_counter() - t0))
-        cpu.append(n * t / (time.process_time() - c0))
-    return max(rates), statistics.median(rates), max(cpu)
+    rates = measure_rollout(env, t, repeats, warm_up=False)
+    return rates["best"], rates["median"], rates["cpu_best"]
 
 
 class _FloorEnv(USVEnv):
