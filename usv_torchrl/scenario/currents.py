@@ -28,6 +28,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from usv_torchrl.scenario.ranges import count_range, number_range
 from usv_torchrl.scenario.schema import Current, Scenario, Vortex
 from usv_torchrl.scenario.tracks import DECIMALS, rounded, track_of, track_point
 
@@ -40,30 +41,6 @@ MAX_CURRENT_RATIO = 0.6
 def _toward_zero(x: float) -> float:
     scale = 10.0**DECIMALS
     return math.trunc(float(x) * scale) / scale
-
-
-def _range(value, name: str, lo_ok: float, hi_ok: float | None = None) -> tuple[float, float]:
-    if not (isinstance(value, Sequence) and not isinstance(value, str) and len(value) == 2
-            and all(isinstance(v, numbers.Real) and math.isfinite(v) for v in value)):
-        raise ValueError(f"{name} must be a (lo, hi) pair of numbers, got {value!r}")
-    lo, hi = float(value[0]), float(value[1])
-    bound = f"{lo_ok:g} <= lo <= hi" + (f" <= {hi_ok:g}" if hi_ok is not None else "")
-    if not (lo_ok <= lo <= hi and (hi_ok is None or hi <= hi_ok)):
-        raise ValueError(f"{name} must satisfy {bound}, got {value!r}")
-    return lo, hi
-
-
-def _count(value, name: str) -> tuple[int, int]:
-    if isinstance(value, numbers.Integral) and not isinstance(value, bool):
-        lo = hi = int(value)
-    elif (isinstance(value, Sequence) and len(value) == 2
-          and all(isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in value)):
-        lo, hi = int(value[0]), int(value[1])
-    else:
-        raise ValueError(f"{name} must be an int or a (lo, hi) pair of ints, got {value!r}")
-    if not 1 <= lo <= hi:
-        raise ValueError(f"{name} must satisfy 1 <= lo <= hi, got {value!r}")
-    return lo, hi
 
 
 def random_current(
@@ -85,16 +62,16 @@ def random_current(
     start first). Raises ``ValueError`` for arguments out of range, e.g. a ``speed_range`` beyond
     ``MAX_CURRENT_RATIO x boat_speed``.
     """
-    lo_n, hi_n = _count(n_vortices, "n_vortices")
+    lo_n, hi_n = count_range(n_vortices, "n_vortices", 1)
     if not (isinstance(boat_speed, numbers.Real) and math.isfinite(boat_speed) and boat_speed > 0):
         raise ValueError(f"boat_speed must be > 0, got {boat_speed!r}")
-    speed_lo, speed_hi = _range(speed_range, "speed_range", 0.0)
+    speed_lo, speed_hi = number_range(speed_range, "speed_range", 0.0)
     if speed_hi > MAX_CURRENT_RATIO * boat_speed:
         raise ValueError(f"speed_range reaches {speed_hi:g} m/s, beyond {MAX_CURRENT_RATIO:g} x boat_speed "
                          f"{boat_speed:g} (currents up to {MAX_CURRENT_RATIO:g} x the boat's top speed)")
-    drift_lo, drift_hi = _range(drift_share, "drift_share", 0.0, 1.0)
-    r_lo, r_hi = _range(core_radius_range, "core_radius_range", 0.01)
-    along_lo, along_hi = _range(along, "along", 0.0, 1.0)
+    drift_lo, drift_hi = number_range(drift_share, "drift_share", 0.0, 1.0)
+    r_lo, r_hi = number_range(core_radius_range, "core_radius_range", 0.01)
+    along_lo, along_hi = number_range(along, "along", 0.0, 1.0)
     if not (isinstance(offset, numbers.Real) and math.isfinite(offset) and offset >= 0):
         raise ValueError(f"offset must be a finite number >= 0, got {offset!r}")
     path, length = track_of(scenario, track)

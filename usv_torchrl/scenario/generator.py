@@ -8,12 +8,11 @@ and the same arguments give the same map bit for bit: all randomness comes from 
 from __future__ import annotations
 
 import math
-import numbers
-from collections.abc import Sequence
 
 import numpy as np
 from shapely.geometry import Point
 
+from usv_torchrl.scenario.ranges import count_range, number_range
 from usv_torchrl.scenario.schema import MAX_COORDINATE, Circle, Polygon, Rect, Scenario, ScenarioError
 
 __all__ = ["GenerationError", "random_scenario", "random_scenarios", "GENERATOR_KINDS"]
@@ -32,18 +31,6 @@ class GenerationError(ScenarioError):
 
 def _round(x: float) -> float:
     return round(float(x), _DECIMALS)
-
-
-def _count_range(n_obstacles) -> tuple[int, int]:
-    if isinstance(n_obstacles, numbers.Integral) and not isinstance(n_obstacles, bool):
-        lo = hi = int(n_obstacles)
-    elif isinstance(n_obstacles, Sequence) and len(n_obstacles) == 2:
-        lo, hi = (int(v) for v in n_obstacles)
-    else:
-        raise ValueError(f"n_obstacles must be an int or a (lo, hi) pair, got {n_obstacles!r}")
-    if not 0 <= lo <= hi:
-        raise ValueError(f"n_obstacles range must satisfy 0 <= lo <= hi, got {n_obstacles!r}")
-    return lo, hi
 
 
 def _draw_obstacle(rng: np.random.Generator, kind: str, w: float, h: float, radius_range):
@@ -115,14 +102,12 @@ def random_scenario(
     w, h = (float(v) for v in size)
     if not (w > 0 and h > 0):
         raise ValueError(f"size must be positive, got {size!r}")
-    lo_n, hi_n = _count_range(n_obstacles)
+    lo_n, hi_n = count_range(n_obstacles, "n_obstacles", 0)
     kinds = tuple(kinds)
     bad = [k for k in kinds if k not in GENERATOR_KINDS]
     if not kinds or bad:
         raise ValueError(f"kinds must be a non-empty subset of {GENERATOR_KINDS}, got {kinds!r}")
-    r_lo, r_hi = (float(v) for v in radius_range)
-    if not 0.01 <= r_lo <= r_hi:
-        raise ValueError(f"radius_range must satisfy 0.01 <= lo <= hi, got {radius_range!r}")
+    r_lo, r_hi = number_range(radius_range, "radius_range", 0.01)
     # Obstacles are centred in the water and reach past its edge by up to r_hi, plus 1 mm of
     # rounding; refused here rather than by the validation of every try (which would redraw the
     # maps that touch the bound, skewing the distribution, or fail them all after max_tries).

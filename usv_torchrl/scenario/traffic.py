@@ -39,6 +39,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from usv_torchrl.scenario.generator import GenerationError
+from usv_torchrl.scenario.ranges import count_range, number_range
 from usv_torchrl.scenario.schema import Scenario, ScenarioError, Vessel
 from usv_torchrl.scenario.tracks import rounded, track_of, track_point
 
@@ -61,16 +62,6 @@ def _course_and_speed(rng: np.random.Generator, kind: str, speed_range, boat_spe
     return rng.uniform(-10.0, 10.0), boat_speed * rng.uniform(*factor)
 
 
-def _range(value, name: str, positive: bool = True) -> tuple[float, float]:
-    if not (isinstance(value, Sequence) and len(value) == 2
-            and all(isinstance(v, numbers.Real) and math.isfinite(v) for v in value)):
-        raise ValueError(f"{name} must be a (lo, hi) pair of numbers, got {value!r}")
-    lo, hi = float(value[0]), float(value[1])
-    if not (lo <= hi and (lo > 0 if positive else lo >= 0)):
-        raise ValueError(f"{name} must satisfy {'0 <' if positive else '0 <='} lo <= hi, got {value!r}")
-    return lo, hi
-
-
 def random_traffic(
     scenario: Scenario,
     seed: int | Sequence[int],
@@ -90,19 +81,14 @@ def random_traffic(
     (``numpy.random.default_rng``'s entropy). The same arguments give the same vessels. Raises
     ``GenerationError`` when a vessel cannot be placed clear of the start and goal.
     """
-    if isinstance(n_vessels, numbers.Integral) and not isinstance(n_vessels, bool):
-        lo_n = hi_n = int(n_vessels)
-    else:
-        lo_n, hi_n = (int(v) for v in _range(n_vessels, "n_vessels", positive=False))
-    if lo_n < 0:
-        raise ValueError(f"n_vessels must be >= 0, got {n_vessels!r}")
+    lo_n, hi_n = count_range(n_vessels, "n_vessels", 0)
     weights = dict.fromkeys(ENCOUNTER_KINDS, 1.0) if encounters is None else dict(encounters)
     unknown = set(weights) - set(ENCOUNTER_KINDS)
     if unknown or not weights or any(not (w >= 0) for w in weights.values()) or not sum(weights.values()) > 0:
         raise ValueError(f"encounters must weigh some of {ENCOUNTER_KINDS} with weights >= 0, got {encounters!r}")
-    speed_range = _range(speed_range, "speed_range")
-    radius_range = _range(radius_range, "radius_range")
-    meet_lo, meet_hi = _range(meet_fraction, "meet_fraction")
+    speed_range = number_range(speed_range, "speed_range", 0.0, lo_strict=True)
+    radius_range = number_range(radius_range, "radius_range", 0.0, lo_strict=True)
+    meet_lo, meet_hi = number_range(meet_fraction, "meet_fraction", 0.0, lo_strict=True)
     if not (isinstance(boat_speed, numbers.Real) and boat_speed > 0):
         raise ValueError(f"boat_speed must be > 0, got {boat_speed!r}")
     if speed_range[1] > MAX_CROSSING_SPEED_RATIO * boat_speed:
