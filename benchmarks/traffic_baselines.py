@@ -77,11 +77,14 @@ def main() -> None:
 
 
 def _failures(per_map) -> tuple[dict, dict]:
+    """``({kind: "compliant/all"}, {"kind: failure": count})``; kind ``"escaped"`` counts the
+    encounters that began as an escape (``docs/metrics.md``), of every kind."""
     seen, ok, why = collections.Counter(), collections.Counter(), collections.Counter()
     for m in per_map:
         for e in m["encounters"]:
-            seen[e["encounter"]] += 1
-            ok[e["encounter"]] += bool(e["compliant"])
+            for kind in (e["encounter"], "escaped") if e["escaped"] else (e["encounter"],):
+                seen[kind] += 1
+                ok[kind] += bool(e["compliant"])
             why.update(f"{e['encounter']}: {f}" for f in e["failures"])
     return {k: f"{ok[k]}/{n}" for k, n in sorted(seen.items())}, dict(why.most_common())
 

@@ -89,6 +89,49 @@ def test_an_encounter_begins_at_the_risk_horizon_before_an_early_alteration():
                               rules=EncounterRules(detection_range=10.0)) == []
 
 
+EARLY_STARBOARD, EARLY_PORT = {1: -30.0, 2: -30.0}, {1: 30.0, 2: 30.0}
+
+
+def test_an_escape_before_the_risk_horizon_is_judged_from_the_collision_course():
+    # Turning 60 deg at steps 1-2 (TCPA 19-18 s) removes the collision course before the risk
+    # horizon (15 s): no risk ever exists. The vessel was within 30 m from step 0 (hull clearance
+    # sqrt(2) 20 - 0.3 = 27.98 m) with TCPA 20 <= escape_horizon 30 s: the encounter begins there.
+    e = judge(EARLY_PORT, 90.0)
+    assert (e["encounter"], e["escaped"], e["begin_step"]) == ("crossing_give_way", True, 0)
+    assert e["failures"] == ["no starboard alteration", "port alteration", "passed ahead"], e
+    e = judge(EARLY_STARBOARD, 90.0)
+    assert (e["encounter"], e["escaped"], e["compliant"]) == ("crossing_give_way", True, True), e
+    # head-on, closing at 2 m/s, the vessel comes within 30 m only at TCPA 15 s: nothing to escape
+    # before the risk, and a turn before that range is no encounter
+    p, h = boat(EARLY_PORT)
+    assert episode_encounters(p, h, vessel(180.0)[:, None], torch.tensor([0.3])) == []
+    # a stand-on boat that leaves early breaks 17(a)(i)
+    e = judge(EARLY_STARBOARD, -90.0)
+    assert (e["encounter"], e["escaped"], e["failures"]) == ("crossing_stand_on", True, ["course not kept"])
+    # a collision course that comes into range only inside the risk horizon is no escape
+    assert judge(STARBOARD, 90.0)["escaped"] is False
+    # with escape_horizon = risk_horizon the early turn goes unjudged (the metric before this rule)
+    p, h = boat(EARLY_PORT)
+    assert episode_encounters(p, h, vessel(90.0)[:, None], torch.tensor([0.3]),
+                              rules=EncounterRules(escape_horizon=15.0)) == []
+
+
+def test_a_vessel_that_removes_the_collision_course_itself_is_no_escape():
+    # the vessel (crossing from starboard) turns away at step 2: the boat did nothing to escape
+    p, h = boat({})
+    q = vessel(90.0)
+    turn = math.radians(-60.0)
+    for t in range(3, T):  # from state 3 on it sails at 30 deg instead of 90 deg
+        q[t] = q[t - 1] + torch.tensor([math.cos(math.radians(90.0) + turn), math.sin(math.radians(90.0) + turn)],
+                                       dtype=torch.float64)
+    assert episode_encounters(p, h, q[:, None], torch.tensor([0.3])) == []
+    # it is the vessel's course change that rules it out: with tolerances that accept the turn, the
+    # same trajectories read as the boat's escape
+    loose = EncounterRules(stand_on_tolerance_deg=90.0, stand_on_speed_tolerance=5.0)
+    (e,) = episode_encounters(p, h, q[:, None], torch.tensor([0.3]), rules=loose)
+    assert (e["escaped"], e["begin_step"]) == (True, 0)
+
+
 def test_the_pass_is_the_first_closest_approach():
     # straight on: the clearance sqrt(2) |20 - t| - 0.3 falls to the contact at t = 20, then grows
     e = judge({}, 90.0)
@@ -158,6 +201,8 @@ def test_classification_is_fixed_when_the_encounter_begins(course, role):
 def test_rules_must_be_positive():
     with pytest.raises(ValueError, match=r"EncounterRules.risk_horizon must be a number > 0, got 0"):
         EncounterRules(risk_horizon=0)
+    with pytest.raises(ValueError, match=r"^EncounterRules.escape_horizon must be >= risk_horizon \(15.0\), got 10.0$"):
+        EncounterRules(escape_horizon=10.0)
 
 
 # --------------------------------------------------------------------------------------

@@ -2,10 +2,10 @@
 
 import pytest
 
+from usv_torchrl.resources import conf_dir
 from usv_torchrl.scenario.currents import random_current
 from usv_torchrl.scenario.generator import random_scenario
 from usv_torchrl.scenario.ranges import count_range, number_range
-from usv_torchrl.resources import conf_dir
 from usv_torchrl.scenario.schema import Scenario
 from usv_torchrl.scenario.traffic import random_traffic
 

@@ -33,9 +33,15 @@ beginning; near misses and contact over the whole episode):
   to keep after it are those the boat then has (a multi-vessel conflict: the duty to keep out of
   the way prevails); for a crossing, no alteration to port up to the pass (17(c)); and no contact.
 
+An **escape** is an encounter too (``escaped`` True): a vessel that never poses a risk but was,
+within ``detection_range``, on a collision course (CPA clearance below ``safety_domain``) with
+``risk_horizon < TCPA <= escape_horizon``, holding its course and speed (within the stand-on
+tolerances) from then to the pass, so that the boat's alteration removed it. It begins at that
+first step and is judged like the others (an early turn to port fails as a late one does).
+
 How early a give-way alteration came is judged by the beginning: at most ``risk_horizon`` seconds
-before the closest approach, the alteration must come after it. ``docs/metrics.md`` says why
-each definition is what it is.
+before the closest approach (``escape_horizon`` for an escape), the alteration must come after
+it. ``docs/metrics.md`` says why each definition is what it is.
 """
 
 from __future__ import annotations
@@ -65,6 +71,10 @@ class EncounterRules:
     #: the TCPA within which a CPA inside the domain is a risk of collision: the look-ahead of the
     #: simulator's own rule-keeping vessels (``usv_torchrl.envs.vessels.GIVE_WAY_HORIZON``)
     risk_horizon: float = 15.0
+    #: a collision course this far ahead (TCPA, s) that the boat's own alteration removed before it
+    #: became a risk is an encounter too (an escape; otherwise any early turn, to port included,
+    #: would go unjudged)
+    escape_horizon: float = 30.0
     safety_domain: float = 1.0
     action_distance: float = 2.0
     #: a risk left this close in time (s) shows that the give-way vessel is not acting: a give-way
@@ -79,6 +89,9 @@ class EncounterRules:
             value = getattr(self, f.name)
             if not (isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0):
                 raise ValueError(f"EncounterRules.{f.name} must be a number > 0, got {value!r}")
+        if self.escape_horizon < self.risk_horizon:
+            raise ValueError(f"EncounterRules.escape_horizon must be >= risk_horizon ({self.risk_horizon!r}), "
+                             f"got {self.escape_horizon!r}")
 
 
 def _step_velocity(position: torch.Tensor, dt: float) -> torch.Tensor:
@@ -103,7 +116,7 @@ def episode_encounters(
     ``encounter`` (a name of ``Encounter``, lower case), ``begin_step``, ``pass_step`` (the first
     closest approach), ``cpa_step`` (the smallest clearance from the beginning to the end),
     ``min_clearance`` (m), ``near_miss``, ``compliant``, ``failures`` (why not, e.g.
-    ``"port alteration"``).
+    ``"port alteration"``), ``escaped`` (begun as an escape, see the module docstring).
     """
     p = boat_position.double()
     q = vessel_position.double()
@@ -114,30 +127,43 @@ def episode_encounters(
     offset = q - p[:, None]  # [T, V, 2]
     clearance = offset.norm(dim=-1) - radius  # [T, V]
     dcpa, tcpa = closest_approach(offset, vessel_velocity - own_velocity[:, None])
-    risk = ((clearance <= rules.detection_range) & (dcpa - radius < rules.safety_domain)
-            & (tcpa > 0) & (tcpa <= rules.risk_horizon))
+    collision_course = (clearance <= rules.detection_range) & (dcpa - radius < rules.safety_domain) & (tcpa > 0)
+    risk = collision_course & (tcpa <= rules.risk_horizon)
+    ahead = collision_course & (tcpa <= rules.escape_horizon)
+    vessel_speed = vessel_velocity.norm(dim=-1)  # [T, V]
     speed = own_velocity.norm(dim=-1)  # [T]
     bearing, course_difference = encounter_angles(p[:, None], boat_heading.double()[:, None], q, vessel_course)
     roles = classify_encounter(bearing, course_difference)  # [T, V]
     heading_deg = torch.rad2deg(boat_heading.double())
-    begun = []  # (vessel, begin, role, pass): every encounter, before any is judged
+    begun = []  # (vessel, begin, role, pass, escaped): every encounter, before any is judged
     for j in range(q.shape[1]):
-        steps = risk[:, j].nonzero()
+        steps, escaped = risk[:, j].nonzero(), False
         if len(steps) == 0:
-            continue
+            # no risk ever: an escape if a collision course within escape_horizon was removed while
+            # the vessel held its course and speed (so the boat's alteration removed it)
+            steps, escaped = ahead[:, j].nonzero(), True
+            if len(steps) == 0:
+                continue
         b = int(steps[0])
         # the pass: the first closest approach, where the range stops closing; the manoeuvres of
         # this encounter are judged up to it (rule 8(d): until the vessel is past and clear),
         # safety (near miss, contact) over the rest of the episode
         opening = (clearance[b + 1 :, j] > clearance[b:-1, j]).nonzero()
-        begun.append((j, b, Encounter(int(roles[b, j])), b + int(opening[0]) if len(opening) else len(p) - 1))
+        c = b + int(opening[0]) if len(opening) else len(p) - 1
+        if escaped:
+            course_held = wrap_degrees(torch.rad2deg(vessel_course[b : c + 1, j] - vessel_course[b, j])).abs()
+            speed_held = (vessel_speed[b : c + 1, j] - vessel_speed[b, j]).abs()
+            if bool((course_held > rules.stand_on_tolerance_deg).any()
+                    | (speed_held > rules.stand_on_speed_tolerance).any()):
+                continue  # the vessel manoeuvred: not the boat's escape
+        begun.append((j, b, Encounter(int(roles[b, j])), c, escaped))
     # the steps at which the boat must keep out of the way of each vessel (rules 13-16)
     keep_out = torch.zeros(len(begun), len(p), dtype=torch.bool)
-    for i, (_, b, role, c) in enumerate(begun):
+    for i, (_, b, role, c, _) in enumerate(begun):
         if role in _KEEP_OUT:
             keep_out[i, b : c + 1] = True
     out = []
-    for i, (j, b, role, c) in enumerate(begun):
+    for i, (j, b, role, c, escaped) in enumerate(begun):
         m = b + int(clearance[b:, j].argmin())
         min_clear = float(clearance[m, j])
         turn = wrap_degrees(heading_deg[b : c + 1] - heading_deg[b])  # + port, - starboard
@@ -191,7 +217,8 @@ def episode_encounters(
             if min_clear <= 0:
                 failures.append("contact")
         out.append({
-            "vessel": j, "encounter": ENCOUNTER_NAMES[role], "begin_step": b, "pass_step": c, "cpa_step": m,
+            "vessel": j, "encounter": ENCOUNTER_NAMES[role], "escaped": escaped, "begin_step": b, "pass_step": c,
+            "cpa_step": m,
             "min_clearance": min_clear if math.isfinite(min_clear) else None, "near_miss": near_miss,
             "compliant": not failures if role != Encounter.NONE else None, "failures": failures,
         })
