@@ -2,10 +2,12 @@
 
     .venv/bin/python benchmarks/unseen_maps.py --maps 6 --seeds 0 1 --jobs 2
     .venv/bin/python benchmarks/unseen_maps.py --maps 6 --seeds 0 1 --out runs/unseen -- algo=td3
+    .venv/bin/python benchmarks/unseen_maps.py --maps 6 --seeds 0 1 --min-passage 0.8 --out runs/unseen_08
 
 Draws ``--maps`` maps with ``random_scenario`` from ``--map-seed`` (the paper's frame: 20 x 20 m,
 start (0, 0), goal (19, 19), 20-40 circles, rects and triangles; a seed that no preset, suite or
-test uses), writes them as scenario files under ``<out>/maps``, and trains the default command on
+test uses; ``--min-passage W``: only maps with a route through gaps >= W m, ``random_scenario``'s
+``min_passage``), writes them as scenario files under ``<out>/maps``, and trains the default command on
 each (``python -m usv_torchrl.train scenario_file=<map> seed=S threads=1``, ``--jobs`` at a time,
 through ``learner_targets.run_seed``: a finished run is not run again). Then it prints, per map and
 seed, what the preset table of the learner issue reports: whether the forward boat alone reaches
@@ -37,11 +39,12 @@ from usv_torchrl.training.run_log import EPISODES_FILE, EVALS_FILE, read_rows  #
 MAP_SEED = 5151
 
 
-def write_maps(n: int, seed: int, out: Path) -> list[Path]:
+def write_maps(n: int, seed: int, out: Path, min_passage: float = 0.0) -> list[Path]:
     maps = random_scenarios(n, seed, size=(20.0, 20.0), n_obstacles=(20, 40), start=(0.0, 0.0),
-                            goal=(19.0, 19.0), name=f"unseen_{seed}")
+                            goal=(19.0, 19.0), min_passage=min_passage, name=f"unseen_{seed}")
     out.mkdir(parents=True, exist_ok=True)
-    header = f"benchmarks/unseen_maps.py: random_scenarios({n}, seed={seed}), 20-40 circles/rects/triangles"
+    passage = f", min_passage={min_passage:g}" if min_passage > 0 else ""
+    header = f"benchmarks/unseen_maps.py: random_scenarios({n}, seed={seed}{passage}), 20-40 circles/rects/triangles"
     return [m.to_yaml(out / f"{m.name}.yaml", header=header) for m in maps]
 
 
@@ -65,12 +68,14 @@ def main() -> int:
     parser.add_argument("--maps", type=int, default=6)
     parser.add_argument("--map-seed", type=int, default=MAP_SEED)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
+    parser.add_argument("--min-passage", type=float, default=0.0,
+                        help="only maps with a route through gaps at least this wide (m); 0: any route")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", default=None, help="default outputs/unseen_maps/<time>")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides passed to every run")
     args = parser.parse_args()
     out = Path(args.out) if args.out else ROOT / "outputs" / "unseen_maps" / time.strftime("%Y%m%d-%H%M%S")
-    files = write_maps(args.maps, args.map_seed, out / "maps")
+    files = write_maps(args.maps, args.map_seed, out / "maps", args.min_passage)
     print(f"command: {' '.join(sys.argv)}\nruns: {out}", flush=True)
     jobs = [(f, s) for f in files for s in args.seeds]
 

@@ -50,6 +50,9 @@ def test_generator_section_errors_name_the_file_and_field():
         generator_config({"generator": {"n_maps": 0}}, source="conf/scenario/random.yaml")
     with pytest.raises(ScenarioError, match="generator"):
         generator_config({"generator": {"kinds": ["hexagon"]}}, source="x.yaml")
+    with pytest.raises(ScenarioError, match=r"x\.yaml.*generator.*min_passage must lie in \[0, 2"):
+        generator_config({"generator": {"min_passage": -1.0}}, source="x.yaml")
+    assert generator_config({"generator": {"n_maps": 3, "min_passage": 0.8}}).generator_kwargs()["min_passage"] == 0.8
 
 
 def test_random_scenario_config_gives_a_pool_not_one_map():

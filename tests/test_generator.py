@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -18,6 +19,7 @@ from usv_torchrl.scenario import (
     random_scenario,
     random_scenarios,
 )
+from usv_torchrl.scenario.free_water import passage_exists, path_exists
 
 
 def test_reproducible_bit_for_bit():
@@ -122,3 +124,43 @@ def test_random_scenarios():
 def test_generated_map_round_trips_through_yaml(tmp_path):
     s = random_scenario(9, safety_radius=0.25)
     assert Scenario.from_yaml(s.to_yaml(tmp_path / "r.yaml")) == s
+
+
+def _wall_with_gap(gap: float) -> Scenario:
+    """A wall across a 10 x 10 map at y in [4, 5], open only by a gap of ``gap`` m at x = 5."""
+    half = gap / 2
+    return Scenario(size=(10.0, 10.0), start=(5.0, 1.0), goal=(5.0, 9.0), name="gap",
+                    obstacles=(Rect(min=(0.0, 4.0), max=(5.0 - half, 5.0)),
+                               Rect(min=(5.0 + half, 4.0), max=(10.0, 5.0))))
+
+
+def test_passage_exists_is_the_narrowest_gap_of_the_best_route():
+    s = _wall_with_gap(0.4)
+    assert path_exists(s) and passage_exists(s, 0.0)
+    assert passage_exists(s, 0.39) and not passage_exists(s, 0.41)
+    # a safety radius narrows every gap by twice itself
+    grown = dataclasses.replace(s, safety_radius=0.1)
+    assert passage_exists(grown, 0.19) and not passage_exists(grown, 0.21)
+    # a second, wider way round counts: the widest route decides
+    moved = dataclasses.replace(s, obstacles=(s.obstacles[0], Rect(min=(5.2, 4.0), max=(9.0, 5.0))))
+    assert passage_exists(moved, 1.9) and not passage_exists(moved, 2.1)  # 1 m to the edge: half the width
+    with pytest.raises(ValueError, match="width must be >= 0"):
+        passage_exists(s, -0.1)
+
+
+def test_min_passage_redraws_maps_without_a_wide_route():
+    kw = dict(size=(20.0, 20.0), n_obstacles=(20, 40), start=(0.0, 0.0), goal=(19.0, 19.0))
+    # map 2 of this seed (benchmarks/unseen_maps.py) opens its start pocket by gaps of 0.39/0.49 m
+    plain = random_scenarios(6, 5151, **kw)
+    wide = random_scenarios(6, 5151, min_passage=0.8, **kw)
+    assert [a == b for a, b in zip(plain, wide)] == [True, True, False, True, True, True]
+    assert not passage_exists(plain[2], 0.8) and all(passage_exists(s, 0.8) for s in wide)
+    assert random_scenarios(6, 5151, min_passage=0.0, **kw) == plain  # 0: the maps it always gave
+    with pytest.raises(GenerationError, match=r"last problem: no route from start to goal through gaps >= 5 m"):
+        random_scenario(0, n_obstacles=30, clearance=3.0, min_passage=5.0, max_tries=2)
+
+
+@pytest.mark.parametrize("bad", [-0.1, 2.5, "wide", True])
+def test_min_passage_bad_values(bad):
+    with pytest.raises(ValueError, match=r"min_passage must lie in \[0, 2 \* clearance = 2\]"):
+        random_scenario(0, min_passage=bad)

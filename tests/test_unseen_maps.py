@@ -27,3 +27,13 @@ def test_unseen_maps_are_reproducible_scenario_files(tmp_path):
         assert f.read_text().startswith("# benchmarks/unseen_maps.py: random_scenarios(3, seed=5151)")
     # the first map of the RESULTS.md table (33 obstacles) is the first map written
     assert len(Scenario.from_yaml(files[0]).obstacles) == 33
+
+
+def test_min_passage_redraws_only_the_map_with_a_narrow_pocket(tmp_path):
+    # RESULTS.md: unseen_5151_2's start pocket opens through gaps of 0.39 and 0.49 m only
+    plain = unseen.write_maps(3, unseen.MAP_SEED, tmp_path / "a")
+    wide = unseen.write_maps(3, unseen.MAP_SEED, tmp_path / "b", min_passage=0.8)
+    a, b = ([Scenario.from_yaml(f) for f in fs] for fs in (plain, wide))
+    assert a[:2] == b[:2] and a[2] != b[2]
+    header = "# benchmarks/unseen_maps.py: random_scenarios(3, seed=5151, min_passage=0.8)"
+    assert wide[2].read_text().startswith(header)

@@ -14,5 +14,6 @@ generator:
   clearance: 1.0             # obstacles keep this far from start and goal (m)
   goal_radius: 0.5
   safety_radius: 0.0
+  min_passage: 0.0           # > 0: a route from start to goal through gaps at least this wide (m)
   traffic: null              # or vessels on every map: random_traffic's arguments
                              # (usv_torchrl/scenario/traffic.py), e.g. {n_vessels: [2, 8]}

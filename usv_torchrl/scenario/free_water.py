@@ -37,6 +37,7 @@ __all__ = [
     "free_water",
     "map_key",
     "obstacle_geometries",
+    "passage_exists",
     "path_exists",
     "water_components",
 ]
@@ -105,6 +106,21 @@ def path_exists(scenario: Scenario, circle_segments: int = DEFAULT_CIRCLE_SEGMEN
     This is exactly when ``shortest_path`` succeeds, at a fraction of its cost (no
     visibility graph), which is what validation and the generator need.
     """
-    comps = water_components(map_key(scenario, circle_segments))
+    return passage_exists(scenario, 0.0, circle_segments)
+
+
+def passage_exists(scenario: Scenario, width: float, circle_segments: int = DEFAULT_CIRCLE_SEGMENTS) -> bool:
+    """Whether a route from start to goal passes only gaps at least ``width`` m wide.
+
+    Every planning obstacle grows by a further ``width / 2`` and start and goal must share a
+    component of what water is left: a gap between two obstacles must be at least ``width``
+    wide, one between an obstacle and the edge of the water half that (the edge does not grow),
+    and start and goal must lie ``width / 2`` clear of every obstacle. ``width = 0`` is
+    :func:`path_exists`.
+    """
+    if not width >= 0.0:
+        raise ValueError(f"width must be >= 0, got {width!r}")
+    key = (scenario.size, scenario.obstacles, scenario.safety_radius + 0.5 * width, int(circle_segments))
+    comps = water_components(key)
     i = component_of(comps, scenario.start)
     return i is not None and comps[i].covers(Point(scenario.goal))

@@ -12,6 +12,7 @@ import math
 import numpy as np
 from shapely.geometry import Point
 
+from usv_torchrl.scenario.free_water import passage_exists
 from usv_torchrl.scenario.ranges import count_range, number_range
 from usv_torchrl.scenario.schema import MAX_COORDINATE, Circle, Polygon, Rect, Scenario, ScenarioError
 
@@ -84,6 +85,7 @@ def random_scenario(
     clearance: float = 1.0,
     goal_radius: float = 0.5,
     safety_radius: float = 0.0,
+    min_passage: float = 0.0,
     max_tries: int = 100,
     name: str | None = None,
 ) -> Scenario:
@@ -96,6 +98,12 @@ def random_scenario(
       (uniform, at least half the diagonal apart).
     * ``clearance``: obstacles (grown by ``safety_radius``) keep at least this far from the
       start and the goal, so that episodes do not begin or end squeezed against a wall.
+    * ``min_passage``: the map must have a route from start to goal whose gaps between obstacles
+      are all at least this wide (m; half that to the edge of the water, see
+      :func:`~usv_torchrl.scenario.free_water.passage_exists`). ``0`` (the default) asks only for a
+      route, as every suite and pool so far; the presets keep every gap >= 0.8 m
+      (``scripts/make_presets.py``), which ``min_passage=0.8`` asks of one route. At most
+      ``2 * clearance``, so that start and goal themselves pass.
     * Maps the planner cannot solve are redrawn, up to ``max_tries`` times, then
       :class:`GenerationError`.
     """
@@ -119,6 +127,9 @@ def random_scenario(
         )
     if clearance < 0:
         raise ValueError(f"clearance must be >= 0, got {clearance!r}")
+    if isinstance(min_passage, bool) or not isinstance(min_passage, (int, float)) \
+            or not 0.0 <= min_passage <= 2.0 * clearance:
+        raise ValueError(f"min_passage must lie in [0, 2 * clearance = {2.0 * clearance:g}], got {min_passage!r}")
     if max_tries < 1:
         raise ValueError(f"max_tries must be >= 1, got {max_tries!r}")
     start = (1.0, 1.0) if start is None else start
@@ -161,9 +172,15 @@ def random_scenario(
         try:
             # the full file-level validation (incl. reachability), so every generated map
             # is also a valid scenario file once dumped.
-            return Scenario.from_dict(candidate.to_dict(), source=source, check_path=True)
+            scenario = Scenario.from_dict(candidate.to_dict(), source=source, check_path=True)
         except ScenarioError as e:
             last_error = e.problem
+            continue
+        # after the draws, so min_passage=0 gives the maps it always gave
+        if min_passage > 0.0 and not passage_exists(scenario, min_passage):
+            last_error = f"no route from start to goal through gaps >= {min_passage:g} m"
+            continue
+        return scenario
     raise GenerationError(
         f"no valid, solvable map in {max_tries} tries (last problem: {last_error}); "
         "use fewer or smaller obstacles, a smaller clearance or more max_tries",

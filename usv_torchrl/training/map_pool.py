@@ -54,6 +54,7 @@ class GeneratorConfig:
     clearance: float = 1.0
     goal_radius: float = 0.5
     safety_radius: float = 0.0
+    min_passage: float = 0.0  # a route through gaps at least this wide (m); 0: any route
     traffic: Any = None  # None: no vessels; else random_traffic's keyword arguments (TRAFFIC_KEYS)
 
     def generator_kwargs(self) -> dict[str, Any]:
