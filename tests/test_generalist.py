@@ -257,3 +257,25 @@ def test_the_ddpg_family_starts_from_demonstrations_and_td3_takes_them_too():
     with pytest.raises(ConfigError, match=r"algo.imitation.enabled .* is DDPG's"):
         cfg = load_config(overrides=[*TINY, "algo=td3", "algo.imitation.enabled=true", "algo.warmup_frames=0"])
         make_algorithm(cfg, [make_environment(cfg, load_scenario(cfg), direction="forward")])
+
+
+@pytest.mark.e2e
+def test_the_traffic_generalist_trains_among_vessels_and_its_model_keeps_the_moving_prior(tmp_path):
+    from usv_torchrl.controllers.moving_potential_field import MovingPotentialFieldPolicy
+    from usv_torchrl.evaluate import load_actor
+
+    run = tmp_path / "run"
+    cfg = load_config(overrides=[
+        "+experiment=generalist_traffic", "scenario.generator.n_maps=4", "eval.suite_maps=2",
+        "eval.interval_episodes=1000", "checkpoint.interval_episodes=1000", "frames=600", "episodes=100000",
+        f"run_dir={run}", *TINY, "algo.warmup_frames=0", "algo.actor_start_updates=4",
+    ])
+    pool, held_out, _ = load_map_pool(cfg)
+    assert all(2 <= len(s.vessels) <= 8 for s in [*pool, *held_out])  # the traffic suite's vessel counts
+    assert all(10 <= len(s.obstacles) <= 20 for s in pool)
+    result = train(cfg)
+    assert result["maps"] == 2 and result["encounters"] is not None  # the held-out maps have vessels
+    actor, state = load_actor(export_actor(run, tmp_path / "actor.pt", note="test"))
+    assert state["env_options"]["k_vessels"] == 3 and state["env_options"]["guidance"] == "route"
+    assert isinstance(actor.prior, MovingPotentialFieldPolicy) and (actor.prior.k, actor.prior.k_vessels) == (8, 3)
+    assert actor.prior.repulsive_gain == 0.2  # the route-guided gains, as apf_moving

@@ -105,3 +105,37 @@ def test_td3_takes_the_residual_actor_too():
 
     algo = make_algorithm(cfg, [make_environment(cfg, load_scenario(cfg))])
     assert isinstance(algo.actor, ResidualActor)
+
+
+def test_with_vessel_slots_the_prior_is_the_moving_potential_field():
+    from usv_torchrl.controllers.moving_potential_field import MovingPotentialFieldPolicy
+    from usv_torchrl.scenario.traffic import random_traffic
+
+    torch.manual_seed(0)
+    maps = [random_traffic(m, seed=i, n_vessels=(2, 4)) for i, m in enumerate(MAPS)]
+    env = USVEnv(maps, batch_size=[4], k_nearest=8, k_vessels=3)
+    obs = env.rollout(4, break_when_any_done=False)["observation"].reshape(-1, env.observation_dim)
+    actor = build_residual_actor(env.observation_dim, 8, 10.0, LIMITS, hidden=(32,), k_vessels=3,
+                                 prior_gains={"repulsive_gain": 0.2, "vessel_gain": 2.0})
+    assert isinstance(actor.prior, MovingPotentialFieldPolicy) and actor.prior.vessel_gain == 2.0
+    reference = MovingPotentialFieldPolicy(8, 3, 10.0, LIMITS, repulsive_gain=0.2, vessel_gain=2.0).actions(obs)
+    static = PotentialFieldPolicy(8, 10.0, LIMITS, repulsive_gain=0.2).actions(obs[:, :47])  # vessels come last
+    assert not torch.equal(reference, static)  # the vessels push
+    a = actor(TensorDict({"observation": obs}, [obs.shape[0]]))["action"]
+    assert (a - reference).abs().max() < 0.02  # the correction starts near zero, on the moving field
+    with pytest.raises(ValueError, match=r"k=8, k_vessels=0"):
+        build_residual_actor(env.observation_dim, 8, 10.0, LIMITS)  # the vessel slots are not obstacles
+    with pytest.raises(ValueError, match=r"vessel gains need env.k_vessels > 0"):
+        build_residual_actor(47, 8, 10.0, LIMITS, prior_gains={"vessel_gain": 2.0})
+
+
+def test_the_configured_residual_actor_reads_the_vessel_slots_off_the_layout():
+    cfg = load_config(overrides=["algo.residual.enabled=true", "env.k_nearest=3", "env.k_vessels=2",
+                                 "scenario_file=conf/suites/imazu/imazu_05.yaml", *TINY])
+    from usv_torchrl.algorithms import make_algorithm
+    from usv_torchrl.controllers.moving_potential_field import MovingPotentialFieldPolicy
+    from usv_torchrl.training.factories import load_scenario, make_environment
+
+    algo = make_algorithm(cfg, [make_environment(cfg, load_scenario(cfg))])
+    prior = algo.actor.prior
+    assert isinstance(prior, MovingPotentialFieldPolicy) and (prior.k, prior.k_vessels) == (3, 2)

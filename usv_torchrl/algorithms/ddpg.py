@@ -31,7 +31,7 @@ from usv_torchrl.algorithms.loss import (
     update_step,
 )
 from usv_torchrl.algorithms.replay import STEPS_KEY, build_replay_buffer, n_step_transitions
-from usv_torchrl.envs.usv_env import OBSERVATION_FIELDS, OBSTACLE_FIELDS, USVEnvConfig
+from usv_torchrl.envs.usv_env import CURRENT_FIELDS, OBSERVATION_FIELDS, OBSTACLE_FIELDS, VESSEL_FIELDS, USVEnvConfig
 from usv_torchrl.errors import ConfigError
 
 __all__ = [
@@ -105,14 +105,17 @@ class DDPGAlgoConfig(ActorCriticAlgoConfig):
 def configured_residual_actor(config: DDPGAlgoConfig, observation_dim: int, env_options: dict,
                               device) -> ResidualActor:
     """The residual actor of ``config`` (``algo.residual``, actor widths) for the observation layout
-    of the env options ``env_options`` (the number of observed obstacles follows from its size)."""
+    of the env options ``env_options`` (the number of observed obstacles follows from its size, less
+    the vessel slots and the flow sensor)."""
     env_cfg = USVEnvConfig(**{k: v for k, v in env_options.items() if k in USVEnvConfig.__dataclass_fields__})
-    k = (observation_dim - len(OBSERVATION_FIELDS)) // len(OBSTACLE_FIELDS)
+    k_vessels, observe_current = int(env_cfg.k_vessels), bool(env_cfg.observe_current)
+    tail = len(VESSEL_FIELDS) * k_vessels + len(CURRENT_FIELDS) * observe_current
+    k = (observation_dim - len(OBSERVATION_FIELDS) - tail) // len(OBSTACLE_FIELDS)
     residual = config.residual
     return build_residual_actor(observation_dim, k, env_cfg.obs_scale, env_cfg.kinematics,
                                 hidden=tuple(config.actor_hidden), activation=config.activation,
                                 scale=float(residual.scale), prior_gains=dict(residual.prior_gains),
-                                device=device)
+                                device=device, k_vessels=k_vessels, observe_current=observe_current)
 
 
 # ------------------------------------------------------------------------------------ shared base
