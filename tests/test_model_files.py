@@ -116,6 +116,16 @@ def test_shipped_models_load_with_weights_only_as_format_1(name):
                       "observation": _layout(47, 8, SHIPPED[name][1])}
 
 
+def test_the_traffic_model_is_a_format_2_file_with_its_vessel_layout():
+    path = ROOT / "models" / "generalist_traffic.pt"
+    assert torch.load(path, weights_only=True)["format"] == ACTOR_FORMAT
+    header = read_header(path)
+    assert header["format_version"] == FORMAT_VERSION and header["kind"] == "actor" and header["family"] == "ddpg"
+    obs = header["observation"]
+    assert (obs["dim"], obs["k_nearest"], obs["k_vessels"], obs["guidance"]) == (15 + 4 * 8 + 7 * 3, 8, 3, "route")
+    assert obs["vessel_fields"] == list(VESSEL_FIELDS)
+
+
 # ------------------------------------------------------------------ safe loading
 
 

@@ -1,7 +1,8 @@
 """The shipped generalists load, plan, and say how they were trained.
 
 ``models/generalist.pt`` is the route-guided policy (``+experiment=generalist``),
-``models/generalist_local.pt`` the first, local-only one (``+experiment=generalist_local``).
+``models/generalist_local.pt`` the first, local-only one (``+experiment=generalist_local``),
+``models/generalist_traffic.pt`` the route-guided one trained among vessels (``+experiment=generalist_traffic``).
 """
 
 from __future__ import annotations
@@ -21,7 +22,8 @@ from usv_torchrl.training.checkpoint import ACTOR_FORMAT
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "models" / "generalist.pt"
 #: file -> (algo name, env guidance) it was trained with
-SHIPPED = {"generalist.pt": ("generalist_route", "route"), "generalist_local.pt": ("generalist", "none")}
+SHIPPED = {"generalist.pt": ("generalist_route", "route"), "generalist_local.pt": ("generalist", "none"),
+           "generalist_traffic.pt": ("generalist_traffic", "route")}
 
 
 @pytest.mark.parametrize("name", sorted(SHIPPED))
@@ -30,7 +32,9 @@ def test_the_file_is_small_and_holds_only_the_actor(name):
     assert path.stat().st_size < 2_000_000
     state = torch.load(path, weights_only=False)
     assert state["format"] == ACTOR_FORMAT
-    assert set(state) == {"format", "config", "observation_dim", "env_options", "scenario", "actor", "trained"}
+    # the first release's files have no header (they still load, tests/test_model_files.py); later ones do
+    keys = {"format", "config", "observation_dim", "env_options", "scenario", "actor", "trained"}
+    assert set(state) - {"header"} == keys
     algo, guidance = SHIPPED[name]
     assert state["config"]["algo"]["name"] == algo
     assert state["env_options"].get("guidance", "none") == guidance
@@ -46,6 +50,15 @@ def test_it_rebuilds_as_the_residual_actor_with_bounded_actions(name):
     obs = torch.randn(7, state["observation_dim"])
     a = actor(TensorDict({"observation": obs}, [7]))["action"]
     assert a.shape == (7, 2) and a.abs().max() <= 1.0
+
+
+def test_the_traffic_model_sees_three_vessels_through_the_moving_potential_field():
+    from usv_torchrl.controllers.moving_potential_field import MovingPotentialFieldPolicy
+
+    actor, state = load_actor(ROOT / "models" / "generalist_traffic.pt")
+    assert state["env_options"]["k_vessels"] == 3 and not state["env_options"].get("observe_current", False)
+    assert isinstance(actor.prior, MovingPotentialFieldPolicy) and (actor.prior.k, actor.prior.k_vessels) == (8, 3)
+    assert state["header"]["observation"]["k_vessels"] == 3 and state["config"]["algo"]["residual"]["enabled"]
 
 
 @pytest.mark.e2e

@@ -41,7 +41,7 @@ def preset_dir() -> Path:
 
 
 def models_dir() -> Path:
-    """The shipped trained actors (``models/generalist.pt``, ``models/generalist_local.pt``)."""
+    """The shipped trained actors (``models/generalist.pt``, ``generalist_local.pt``, ``generalist_traffic.pt``)."""
     for root in _ROOTS:
         d = root / "models"
         if d.is_dir() and any(d.glob(f"*{MODEL_SUFFIX}")):
