@@ -31,7 +31,8 @@ from usv_torchrl.algorithms.loss import (
     update_step,
 )
 from usv_torchrl.algorithms.replay import STEPS_KEY, build_replay_buffer, n_step_transitions
-from usv_torchrl.envs.usv_env import CURRENT_FIELDS, OBSERVATION_FIELDS, OBSTACLE_FIELDS, VESSEL_FIELDS, USVEnvConfig
+from usv_torchrl.controllers.observation import observation_size
+from usv_torchrl.envs.usv_env import OBSTACLE_FIELDS, USVEnvConfig
 from usv_torchrl.errors import ConfigError
 
 __all__ = [
@@ -109,8 +110,7 @@ def configured_residual_actor(config: DDPGAlgoConfig, observation_dim: int, env_
     the vessel slots and the flow sensor)."""
     env_cfg = USVEnvConfig(**{k: v for k, v in env_options.items() if k in USVEnvConfig.__dataclass_fields__})
     k_vessels, observe_current = int(env_cfg.k_vessels), bool(env_cfg.observe_current)
-    tail = len(VESSEL_FIELDS) * k_vessels + len(CURRENT_FIELDS) * observe_current
-    k = (observation_dim - len(OBSERVATION_FIELDS) - tail) // len(OBSTACLE_FIELDS)
+    k = (observation_dim - observation_size(0, k_vessels, observe_current)) // len(OBSTACLE_FIELDS)
     residual = config.residual
     return build_residual_actor(observation_dim, k, env_cfg.obs_scale, env_cfg.kinematics,
                                 hidden=tuple(config.actor_hidden), activation=config.activation,
