@@ -31,6 +31,14 @@ variant also reports the seconds of its compiling update in this process. ``--co
 measures the cold (empty inductor cache) and warm (the same cache again) seconds of the compiling
 update, each in a fresh process. ``--compile-overheads`` times two costs behind them: inductor's
 bool-mask kernels against eager, and the guard evaluation of the compiled TorchRL loss.
+
+``--stacked 1 2 5 10`` measures the lever "several seeds in one process" (issue 12, target 2) on
+the loss itself: S default learners (each built from its own seed, each batch from its own buffer)
+with their parameters stacked along a leading dimension and TorchRL's ``DDPGLoss`` run under
+``torch.vmap`` (``TensorDict.to_module`` inside the vmapped function), forward and backward of
+``loss_actor + loss_value``, in milliseconds per seed beside one learner's plain DDPGLoss. It also
+prints whether a seed's losses and gradients in a stack of S equal its own in a stack of 1 and
+in the plain loss, bit for bit (what "results identical to separate runs" would need).
 """
 
 from __future__ import annotations
@@ -335,6 +343,79 @@ def compile_overheads(calls: int = 300) -> list[tuple[str, float]]:
     return out
 
 
+def _stacked_loss_call(loss):
+    """``f(params, batch)``: ``loss`` run with ``params`` (one learner's slice under vmap).
+
+    DDPGLoss caches the detached critic parameters of its actor loss (``_cached_detached_value_params``,
+    TorchRL's ``_cache_values``): under vmap the cache would hold the first learner's, so it is
+    cleared around every call."""
+    def call(params, batch):
+        loss._cache.clear()
+        with params.to_module(loss):
+            out = loss(batch)
+        loss._cache.clear()
+        return out.select("loss_actor", "loss_value", "pred_value")
+    return call
+
+
+def stacked_rows(sizes: list[int], calls: int) -> tuple[list[tuple[int, float, bool, bool]], float]:
+    """Per stack size S: ms per seed of a vmapped DDPGLoss forward + backward, and whether seed 0's
+    losses and gradients in the stack equal (bitwise) its stack of one and its plain loss; and
+    the ms of one plain forward + backward."""
+    from tensordict import TensorDict
+
+    learners, batches = [], []
+    for seed in range(max(sizes)):
+        torch.manual_seed(seed)
+        algorithm = _our_algorithm(fill=4 * BATCH)
+        learners.append(algorithm.loss)
+        batches.append(algorithm.replay_sample(0.5).select("observation", "action", "priority_weight", "next",
+                                                           "steps_to_next_obs", strict=False))
+    call = torch.vmap(_stacked_loss_call(learners[0]), (0, 0), randomness="error")
+
+    def stacked(n: int):
+        params = torch.stack([TensorDict.from_module(loss, as_module=False) for loss in learners[:n]]).detach().clone()
+        leaves = [v.requires_grad_(True) for k in ("actor_network_params", "value_network_params")
+                  for v in params[k].values(True, True) if v.is_floating_point()]
+        return params, leaves, torch.stack([b.clone() for b in batches[:n]])
+
+    def step(params, leaves, batch):
+        for leaf in leaves:
+            leaf.grad = None
+        out = call(params, batch)
+        (out["loss_actor"].sum() + out["loss_value"].sum()).backward()
+        return out
+
+    def timed(fn) -> float:
+        fn()  # warm
+        t = time.perf_counter()
+        for _ in range(calls):
+            fn()
+        return (time.perf_counter() - t) / calls * 1e3
+
+    one = stacked(1)
+    out_one = step(*one)
+    grads_one = [leaf.grad.clone() for leaf in one[1]]
+    plain = learners[0](batches[0].clone())
+    plain_equal = torch.equal(plain["loss_actor"], out_one["loss_actor"][0]) and torch.equal(
+        plain["loss_value"], out_one["loss_value"][0])
+
+    def plain_step():
+        td = learners[0](batches[0].clone())
+        (td["loss_actor"] + td["loss_value"]).backward()
+
+    rows = []
+    for n in sizes:
+        params, leaves, batch = stacked(n)
+        out = step(params, leaves, batch)
+        same = (torch.equal(out["loss_actor"][0], out_one["loss_actor"][0])
+                and torch.equal(out["pred_value"][0], out_one["pred_value"][0])
+                and all(torch.equal(leaf.grad[0], g[0]) for leaf, g in zip(leaves, grads_one)))
+        ms = timed(lambda: step(params, leaves, batch))
+        rows.append((n, ms / n, same, plain_equal))
+    return rows, timed(plain_step)
+
+
 def profile_update(updates: int) -> str:
     from torch.profiler import ProfilerActivity, profile
 
@@ -363,6 +444,8 @@ def main() -> None:
     ap.add_argument("--compile-overheads", action="store_true",
                     help="only two costs of torch.compile on this CPU (bool-mask kernels, guards)")
     ap.add_argument("--compile-probe", metavar="FAMILY", help=argparse.SUPPRESS)
+    ap.add_argument("--stacked", type=int, nargs="+", metavar="S",
+                    help="only the vmapped DDPGLoss of S stacked learners (ms per seed) beside the plain loss")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     os.environ.setdefault("CI", "true")  # no progress bars
@@ -376,6 +459,15 @@ def main() -> None:
         print("\n| Adam | bitwise equal to the default | ms per step |\n|---|---|---:|")
         for name, equal, ms in adam_variants():
             print(f"| {name} | {'yes' if equal else 'no'} | {ms:.3f} |")
+        return
+    if args.stacked:
+        rows, plain_ms = stacked_rows(sorted(set(args.stacked)), max(20, args.updates // 20))
+        print(f"\nplain DDPGLoss forward + backward, one learner: {plain_ms:.2f} ms")
+        print("\n| learners stacked (S) | ms per seed, vmapped DDPGLoss forward + backward | vs plain "
+              "| seed 0 bitwise = its stack of 1 | stack of 1 bitwise = plain loss |\n|---:|---:|---:|---|---|")
+        for n, ms, same, plain_equal in rows:
+            yes = {True: "yes", False: "no"}
+            print(f"| {n} | {ms:.2f} | {plain_ms / ms:.2f}x | {yes[same]} | {yes[plain_equal]} |")
         return
     if args.compile_overheads:
         print("\n| torch.compile cost | ms per call |\n|---|---:|")

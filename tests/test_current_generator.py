@@ -94,3 +94,67 @@ def test_bad_arguments():
             continue
         with pytest.raises(ValueError, match=match):
             random_current(OPEN, 0, **kw)
+
+
+# --------------------------------------------------------------------------------------
+# currents on the training pool (scenario.generator.current)
+# --------------------------------------------------------------------------------------
+
+SMALL_POOL = ["scenario=random", "scenario.generator.n_maps=4", "scenario.generator.n_obstacles=[1,3]",
+              "eval.suite_maps=3"]
+
+
+def test_a_generated_pool_with_currents_and_traffic():
+    import dataclasses
+
+    from usv_torchrl.training.factories import load_config, load_map_pool
+
+    current = "scenario.generator.current={n_vortices:[1,2],speed_range:[0.2,0.4]}"
+    pool, held_out, gen = load_map_pool(load_config(overrides=[*SMALL_POOL, current]))
+    assert gen.current == {"n_vortices": [1, 2], "speed_range": [0.2, 0.4]}
+    for s in pool + held_out:
+        assert 1 <= len(s.current.vortices) <= 2 and s.current.max_speed_bound <= 0.4
+    again, _, _ = load_map_pool(load_config(overrides=[*SMALL_POOL, current]))
+    assert again == pool
+    assert {s.current for s in pool}.isdisjoint({s.current for s in held_out})
+    # without the section: the same maps in still water
+    plain, plain_held_out, _ = load_map_pool(load_config(overrides=SMALL_POOL))
+    assert [dataclasses.replace(s, current=None) for s in pool] == plain
+    assert [dataclasses.replace(s, current=None) for s in held_out] == plain_held_out
+    # traffic switched on beside it: every map keeps its current, and gains the vessels it would have alone
+    traffic = "scenario.generator.traffic={n_vessels:[1,2]}"
+    both, _, _ = load_map_pool(load_config(overrides=[*SMALL_POOL, current, traffic]))
+    vessels_only, _, _ = load_map_pool(load_config(overrides=[*SMALL_POOL, traffic]))
+    assert [s.current for s in both] == [s.current for s in pool]
+    assert [s.vessels for s in both] == [s.vessels for s in vessels_only]
+
+
+def test_a_pool_env_carries_each_boat_with_its_own_maps_current():
+    import torch
+
+    from usv_torchrl.training.factories import load_config, load_map_pool, make_environment
+
+    drift = "scenario.generator.current={drift_share:[1.0,1.0],speed_range:[0.3,0.3]}"
+    cfg = load_config(overrides=[*SMALL_POOL, drift, "env.num_envs=8", "env.observe_current=true"])
+    pool, _, _ = load_map_pool(cfg)
+    env = make_environment(cfg, pool, direction="forward", map_sampling="per_reset")
+    env.set_seed(0)
+    td = env.reset()
+    # a pure drift of 0.3 m/s: the flow sensor reads it in the boat frame, whatever the map drawn
+    flow = td["observation"][:, -2:] * env.limits.max_speed
+    assert torch.allclose(flow.norm(dim=-1), torch.full((8,), 0.3), atol=2e-3)
+    drifts = {pool[i].current.uniform for i in env._map_index.tolist()}
+    assert all(math.hypot(*d) == pytest.approx(0.3, abs=2e-3) for d in drifts)
+
+
+def test_current_section_errors_name_the_file_and_field():
+    from usv_torchrl.scenario import ScenarioError
+    from usv_torchrl.training.map_pool import generator_config
+
+    for current, field, problem in (({"n_vortex": 2}, "generator.current.n_vortex", "unknown key"),
+                                    ([0.3], "generator.current", "must be a mapping"),
+                                    ({"speed_range": [0.2, 0.9]}, "generator.current", "0.6 x")):
+        with pytest.raises(ScenarioError) as info:
+            generator_config({"generator": {"n_maps": 2, "current": current}}, source="conf/scenario/random.yaml")
+        assert (info.value.source, info.value.field) == ("conf/scenario/random.yaml", field)
+        assert problem in info.value.problem

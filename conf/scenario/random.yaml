@@ -17,3 +17,5 @@ generator:
   min_passage: 0.0           # > 0: a route from start to goal through gaps at least this wide (m)
   traffic: null              # or vessels on every map: random_traffic's arguments
                              # (usv_torchrl/scenario/traffic.py), e.g. {n_vessels: [2, 8]}
+  current: null              # or a current on every map: random_current's arguments
+                             # (usv_torchrl/scenario/currents.py), e.g. {speed_range: [0.2, 0.6]}

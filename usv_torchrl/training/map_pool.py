@@ -13,7 +13,10 @@ the pool's; :func:`validation_maps` derives them so that they never coincide wit
 
 A ``traffic`` sub-section (the keyword arguments of ``usv_torchrl.scenario.random_traffic``) adds
 seeded vessels to every map, pool and held-out alike, each map's from its own seed; a boat then
-meets its map's traffic at every reset.
+meets its map's traffic at every reset. A ``current`` sub-section (the keyword arguments of
+``usv_torchrl.scenario.random_current``) gives every map a seeded current the same way (vortices on
+the straight line start -> goal, the generator's default track: the pool's maps are not planned
+for it), so that a policy can train among the flows of the currents suite.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from typing import Any
 
 from usv_torchrl.errors import ConfigError
 from usv_torchrl.scenario import Scenario, ScenarioError
+from usv_torchrl.scenario.currents import random_current
 from usv_torchrl.scenario.generator import GENERATOR_KINDS, random_scenarios
 from usv_torchrl.scenario.traffic import random_traffic
 
@@ -35,8 +39,13 @@ __all__ = ["GeneratorConfig", "is_generated", "generator_config", "map_pool", "v
 VALIDATION_SEED_OFFSET = 1_000_003
 #: Tags the traffic's seeds (``[seed, map number, TRAFFIC_SEED_TAG]``), apart from the maps' own.
 TRAFFIC_SEED_TAG = 13
+#: Tags the currents' seeds (``[seed, map number, CURRENT_SEED_TAG]``), apart from the maps' and
+#: the traffic's (the tags of the suites, ``usv_torchrl.evaluation.suite``).
+CURRENT_SEED_TAG = 17
 #: Keys of the ``traffic`` sub-section: the keyword arguments of ``random_traffic``.
 TRAFFIC_KEYS = ("n_vessels", "encounters", "speed_range", "radius_range", "boat_speed", "meet_fraction")
+#: Keys of the ``current`` sub-section: the keyword arguments of ``random_current``.
+CURRENT_KEYS = ("n_vortices", "speed_range", "drift_share", "core_radius_range", "along", "offset", "boat_speed")
 
 
 @dataclass
@@ -56,10 +65,11 @@ class GeneratorConfig:
     safety_radius: float = 0.0
     min_passage: float = 0.0  # a route through gaps at least this wide (m); 0: any route
     traffic: Any = None  # None: no vessels; else random_traffic's keyword arguments (TRAFFIC_KEYS)
+    current: Any = None  # None: still water; else random_current's keyword arguments (CURRENT_KEYS)
 
     def generator_kwargs(self) -> dict[str, Any]:
         d = asdict(self)
-        d.pop("n_maps"), d.pop("seed"), d.pop("traffic")
+        d.pop("n_maps"), d.pop("seed"), d.pop("traffic"), d.pop("current")
         d["size"] = tuple(d["size"])
         d["n_obstacles"] = tuple(d["n_obstacles"])
         d["kinds"] = tuple(d["kinds"])
@@ -71,19 +81,28 @@ class GeneratorConfig:
 
 
     def traffic_kwargs(self) -> dict[str, Any]:
-        d = dict(self.traffic or {})
-        for k in ("n_vessels", "speed_range", "radius_range", "meet_fraction"):
-            if isinstance(d.get(k), list):
-                d[k] = tuple(d[k])
-        return d
+        return _tuples(self.traffic)
+
+    def current_kwargs(self) -> dict[str, Any]:
+        return _tuples(self.current)
 
 
-def _with_traffic(cfg: GeneratorConfig, maps: list[Scenario], seed: int) -> list[Scenario]:
-    """``maps`` with the seeded traffic of ``cfg.traffic`` added (unchanged without it)."""
-    if cfg.traffic is None:
-        return maps
-    kw = cfg.traffic_kwargs()
-    return [random_traffic(s, [seed, i, TRAFFIC_SEED_TAG], **kw) for i, s in enumerate(maps)]
+def _tuples(section: dict | None) -> dict[str, Any]:
+    """A sub-section's keyword arguments, its lists (ranges from YAML) as the tuples the generators take."""
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in (section or {}).items()}
+
+
+def _with_water(cfg: GeneratorConfig, maps: list[Scenario], seed: int) -> list[Scenario]:
+    """``maps`` with the seeded traffic of ``cfg.traffic`` and the seeded current of ``cfg.current``
+    added (unchanged without them). Map ``i`` draws from ``[seed, i, tag]``: its vessels and its
+    current do not change when the other is switched on or off."""
+    if cfg.traffic is not None:
+        kw = cfg.traffic_kwargs()
+        maps = [random_traffic(s, [seed, i, TRAFFIC_SEED_TAG], **kw) for i, s in enumerate(maps)]
+    if cfg.current is not None:
+        kw = cfg.current_kwargs()
+        maps = [random_current(s, [seed, i, CURRENT_SEED_TAG], **kw) for i, s in enumerate(maps)]
+    return maps
 
 
 def is_generated(scenario_cfg: Any) -> bool:
@@ -110,35 +129,43 @@ def generator_config(scenario_cfg: dict, source: str = "conf/scenario/random.yam
         raise ScenarioError(f"no map could be generated: {e.problem}", source=source, field="generator") from e
     except ValueError as e:
         raise ScenarioError(str(e), source=source, field="generator") from e
-    if cfg.traffic is not None:
-        if not isinstance(cfg.traffic, dict):
-            raise ScenarioError(f"must be a mapping (or null), got {cfg.traffic!r}", source=source,
-                                field="generator.traffic")
-        unknown = sorted(set(cfg.traffic) - set(TRAFFIC_KEYS))
-        if unknown:
-            raise ScenarioError(f"unknown key(s) {unknown}; known: {list(TRAFFIC_KEYS)}", source=source,
-                                field=f"generator.traffic.{unknown[0]}")
-        try:  # random_traffic's own argument checks, on one map
-            _with_traffic(cfg, random_scenarios(1, seed=cfg.seed, **cfg.generator_kwargs()), cfg.seed)
-        except ScenarioError as e:
-            raise ScenarioError(f"no traffic could be generated: {e.problem}", source=source,
-                                field="generator.traffic") from e
-        except ValueError as e:
-            raise ScenarioError(str(e), source=source, field="generator.traffic") from e
+    for key, allowed in (("traffic", TRAFFIC_KEYS), ("current", CURRENT_KEYS)):
+        _check_section(cfg, key, allowed, source)
     return cfg
+
+
+def _check_section(cfg: GeneratorConfig, key: str, allowed: tuple[str, ...], source: str) -> None:
+    """``generator.<key>`` (traffic or current): a mapping of known keys that its generator accepts."""
+    value = getattr(cfg, key)
+    if value is None:
+        return
+    field_name = f"generator.{key}"
+    if not isinstance(value, dict):
+        raise ScenarioError(f"must be a mapping (or null), got {value!r}", source=source, field=field_name)
+    unknown = sorted(set(value) - set(allowed))
+    if unknown:
+        raise ScenarioError(f"unknown key(s) {unknown}; known: {list(allowed)}", source=source,
+                            field=f"{field_name}.{unknown[0]}")
+    only = GeneratorConfig(**{**asdict(cfg), "traffic": None, "current": None, key: value})
+    try:  # the generator's own argument checks, on one map
+        _with_water(only, random_scenarios(1, seed=cfg.seed, **cfg.generator_kwargs()), cfg.seed)
+    except ScenarioError as e:
+        raise ScenarioError(f"no {key} could be generated: {e.problem}", source=source, field=field_name) from e
+    except ValueError as e:
+        raise ScenarioError(str(e), source=source, field=field_name) from e
 
 
 def map_pool(cfg: GeneratorConfig, name: str = "random") -> list[Scenario]:
     """``cfg.n_maps`` solvable maps, ordered by obstacle count (ties: generation order)."""
     maps = random_scenarios(cfg.n_maps, seed=cfg.seed, name=name, **cfg.generator_kwargs())
-    maps = _with_traffic(cfg, maps, cfg.seed)
+    maps = _with_water(cfg, maps, cfg.seed)
     return sorted(maps, key=lambda s: len(s.obstacles))  # sorted() is stable
 
 
 def validation_maps(cfg: GeneratorConfig, n: int, name: str = "heldout") -> list[Scenario]:
     """``n`` maps from the same distribution as the pool, from a seed the pool never used."""
     seed = cfg.seed + VALIDATION_SEED_OFFSET
-    return _with_traffic(cfg, random_scenarios(int(n), seed=seed, name=name, **cfg.generator_kwargs()), seed)
+    return _with_water(cfg, random_scenarios(int(n), seed=seed, name=name, **cfg.generator_kwargs()), seed)
 
 
 def curriculum_limit(pool_size: int, progress: float, start_fraction: float, ramp: float) -> int:
