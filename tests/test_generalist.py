@@ -279,3 +279,24 @@ def test_the_traffic_generalist_trains_among_vessels_and_its_model_keeps_the_mov
     assert state["env_options"]["k_vessels"] == 3 and state["env_options"]["guidance"] == "route"
     assert isinstance(actor.prior, MovingPotentialFieldPolicy) and (actor.prior.k, actor.prior.k_vessels) == (8, 3)
     assert actor.prior.repulsive_gain == 0.2  # the route-guided gains, as apf_moving
+
+
+@pytest.mark.e2e
+def test_the_traffic_generalist_trains_among_currents_with_the_flow_sensor(tmp_path):
+    from usv_torchrl.evaluate import load_actor
+
+    run = tmp_path / "run"
+    cfg = load_config(overrides=[
+        "+experiment=generalist_traffic", "scenario.generator.n_maps=4", "eval.suite_maps=2",
+        "scenario.generator.current={speed_range:[0.2,0.6]}", "env.observe_current=true",
+        "eval.interval_episodes=1000", "checkpoint.interval_episodes=1000", "frames=600", "episodes=100000",
+        f"run_dir={run}", *TINY, "algo.warmup_frames=0", "algo.actor_start_updates=4",
+    ])
+    pool, held_out, _ = load_map_pool(cfg)
+    assert all(s.current is not None and s.current.max_speed_bound <= 0.6 for s in [*pool, *held_out])
+    assert all(2 <= len(s.vessels) <= 8 for s in pool)
+    result = train(cfg)
+    assert result["maps"] == 2 and result["encounters"] is not None
+    actor, state = load_actor(export_actor(run, tmp_path / "actor.pt", note="test"))
+    assert state["env_options"]["observe_current"] is True and state["env_options"]["k_vessels"] == 3
+    assert actor.prior.observe_current and actor.prior.observation_dim == state["observation_dim"]
