@@ -35,6 +35,7 @@ from tensordict import TensorDict  # also registers TensorDict's rebuild as safe
 
 from usv_torchrl import __version__
 from usv_torchrl.algorithms import FAMILIES
+from usv_torchrl.controllers.observation import observation_size
 from usv_torchrl.envs.usv_env import CURRENT_FIELDS, OBSERVATION_FIELDS, OBSTACLE_FIELDS, VESSEL_FIELDS
 from usv_torchrl.errors import CheckpointError, CheckpointNotFoundError
 from usv_torchrl.resources import resolve_model
@@ -161,7 +162,7 @@ def _check_observation(obs: dict[str, Any], state: dict[str, Any], source: str, 
         raise CheckpointError(f"{source}: the header's k_vessels {k_vessels!r} or observe_current "
                               f"{observe_current!r} is not a non-negative int and a bool")
     # the vessel slots and the flow sensor follow the obstacle block
-    n_tail = len(VESSEL_FIELDS) * k_vessels + len(CURRENT_FIELDS) * observe_current
+    n_tail = observation_size(0, k_vessels, observe_current) - n_lead
     tail = (f" + {len(VESSEL_FIELDS)} x {k_vessels} (k_vessels) + {len(CURRENT_FIELDS) * observe_current} "
             "(observe_current)") if n_tail else ""
     if k is not None and dim != n_lead + n_obstacle * k + n_tail:
