@@ -22,16 +22,11 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from unseen_maps import MAP_SEED, unseen_scenarios  # noqa: E402
+
 from usv_torchrl.evaluate import evaluate_suite  # noqa: E402
-from usv_torchrl.scenario.generator import random_scenarios  # noqa: E402
-
-#: benchmarks/unseen_maps.py's MAP_SEED: a seed no preset, suite or test uses.
-MAP_SEED = 5151
-
-
-def maps(n: int, seed: int, width: float):
-    return random_scenarios(n, seed, size=(20.0, 20.0), n_obstacles=(20, 40), start=(0.0, 0.0),
-                            goal=(19.0, 19.0), min_passage=width, name=f"unseen_{seed}")
 
 
 def main() -> int:
@@ -43,8 +38,8 @@ def main() -> int:
     args = ap.parse_args()
     torch.set_grad_enabled(False)
     torch.set_num_threads(1)
-    base = maps(args.maps, args.map_seed, 0.0)
-    sets = [(0.0, base)] + [(w, maps(args.maps, args.map_seed, w)) for w in args.width]
+    base = unseen_scenarios(args.maps, args.map_seed, 0.0)
+    sets = [(0.0, base)] + [(w, unseen_scenarios(args.maps, args.map_seed, w)) for w in args.width]
     print(f"command: {' '.join(sys.argv)}")
     print("\n| policy | min_passage (m) | maps redrawn | success | collisions | timeouts | failed maps |")
     print("|---|---|---|---|---|---|---|")

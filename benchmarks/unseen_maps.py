@@ -39,9 +39,14 @@ from usv_torchrl.training.run_log import EPISODES_FILE, EVALS_FILE, read_rows  #
 MAP_SEED = 5151
 
 
-def write_maps(n: int, seed: int, out: Path, min_passage: float = 0.0) -> list[Path]:
-    maps = random_scenarios(n, seed, size=(20.0, 20.0), n_obstacles=(20, 40), start=(0.0, 0.0),
+def unseen_scenarios(n: int, seed: int, min_passage: float = 0.0):
+    """``n`` maps in the paper's frame (20 x 20 m, (0, 0) -> (19, 19), 20-40 mixed obstacles)."""
+    return random_scenarios(n, seed, size=(20.0, 20.0), n_obstacles=(20, 40), start=(0.0, 0.0),
                             goal=(19.0, 19.0), min_passage=min_passage, name=f"unseen_{seed}")
+
+
+def write_maps(n: int, seed: int, out: Path, min_passage: float = 0.0) -> list[Path]:
+    maps = unseen_scenarios(n, seed, min_passage)
     out.mkdir(parents=True, exist_ok=True)
     passage = f", min_passage={min_passage:g}" if min_passage > 0 else ""
     header = f"benchmarks/unseen_maps.py: random_scenarios({n}, seed={seed}{passage}), 20-40 circles/rects/triangles"

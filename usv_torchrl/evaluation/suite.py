@@ -17,7 +17,6 @@ seed (``generator``: ``obstacles``, ``traffic`` or ``currents``).
 from __future__ import annotations
 
 import dataclasses
-import inspect
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,9 +33,10 @@ from usv_torchrl.evaluation.paths import json_float, path_clearance, segment_len
 from usv_torchrl.planning.shortest_path import shortest_path
 from usv_torchrl.resources import conf_dir
 from usv_torchrl.scenario import NoPathError, Scenario
-from usv_torchrl.scenario.currents import random_current
+from usv_torchrl.scenario.currents import CURRENT_SEED_TAG, random_current
 from usv_torchrl.scenario.generator import random_scenarios
-from usv_torchrl.scenario.traffic import random_traffic
+from usv_torchrl.scenario.ranges import section_keys
+from usv_torchrl.scenario.traffic import TRAFFIC_SEED_TAG, random_traffic
 
 __all__ = [
     "OUTCOMES",
@@ -118,10 +118,6 @@ def generated_suite(n_maps: int, seed: int, **generator_kwargs) -> list[Scenario
 SUITE_GENERATORS = ("obstacles", "traffic", "currents")
 #: ``suite`` keys that are ``random_scenarios`` arguments (the static part of every generated map)
 _MAP_KEYS = ("size", "n_obstacles", "kinds", "radius_range")
-# Tags of the per-map seeds ([seed, map number, tag]): a map's vessels and its current are drawn
-# from streams apart from its obstacles' (and from each other's).
-_TRAFFIC_SEED_TAG = 13
-_CURRENT_SEED_TAG = 17
 
 
 def _route(scenario: Scenario) -> np.ndarray:
@@ -140,7 +136,7 @@ def traffic_suite(n_maps: int, seed: int, traffic: Mapping[str, Any] | None = No
     """``n_maps`` generated maps named ``traffic_<seed>_<i>``, each with ``random_traffic`` vessels
     (keyword arguments ``traffic``) on collision courses with its shortest path."""
     maps = _named_maps(n_maps, seed, "traffic", map_kwargs)
-    return [random_traffic(s, [int(seed), i, _TRAFFIC_SEED_TAG], track=_route(s), **(traffic or {}))
+    return [random_traffic(s, [int(seed), i, TRAFFIC_SEED_TAG], track=_route(s), **(traffic or {}))
             for i, s in enumerate(maps)]
 
 
@@ -148,7 +144,7 @@ def current_suite(n_maps: int, seed: int, current: Mapping[str, Any] | None = No
     """``n_maps`` generated maps named ``currents_<seed>_<i>``, each with a ``random_current``
     (keyword arguments ``current``) whose vortices sit on its shortest path."""
     maps = _named_maps(n_maps, seed, "currents", map_kwargs)
-    return [random_current(s, [int(seed), i, _CURRENT_SEED_TAG], track=_route(s), **(current or {}))
+    return [random_current(s, [int(seed), i, CURRENT_SEED_TAG], track=_route(s), **(current or {}))
             for i, s in enumerate(maps)]
 
 
@@ -158,7 +154,7 @@ def _generator_kwargs(value: Any, key: str, function) -> dict[str, Any]:
         return {}
     if not isinstance(value, Mapping):
         raise ValueError(f"suite.{key} must be a mapping of {function.__name__} arguments, got {value!r}")
-    allowed = [n for n in inspect.signature(function).parameters if n not in ("scenario", "seed", "track")]
+    allowed = section_keys(function)
     unknown = sorted(set(value) - set(allowed))
     if unknown:
         raise ValueError(f"suite.{key}.{unknown[0]}: unknown key ({function.__name__} takes {', '.join(allowed)})")

@@ -32,10 +32,13 @@ from usv_torchrl.scenario.ranges import count_range, number_range
 from usv_torchrl.scenario.schema import Current, Scenario, Vortex
 from usv_torchrl.scenario.tracks import DECIMALS, rounded, track_of, track_point
 
-__all__ = ["MAX_CURRENT_RATIO", "random_current"]
+__all__ = ["CURRENT_SEED_TAG", "MAX_CURRENT_RATIO", "random_current"]
 
 #: Fastest current the generator makes, as a multiple of the boat's top speed.
 MAX_CURRENT_RATIO = 0.6
+#: The last entry of a generated map's current seed (``[seed, map number, CURRENT_SEED_TAG]``, training
+#: pools and suites alike): apart from its obstacles' and its traffic's streams.
+CURRENT_SEED_TAG = 17
 
 
 def _toward_zero(x: float) -> float:

@@ -1,10 +1,12 @@
-"""The ``(lo, hi)`` arguments of the map, traffic and current generators, checked in one wording.
+"""The ``(lo, hi)`` arguments of the map, traffic and current generators, checked in one wording, and
+which of their arguments a config section may set (:func:`section_keys`).
 
 A range is refused, never rounded: ``n_obstacles=(2.5, 4)`` is an error, not ``(2, 4)``.
 """
 
 from __future__ import annotations
 
+import inspect
 import math
 import numbers
 from collections.abc import Sequence
@@ -45,3 +47,10 @@ def count_range(value, name: str, lo_min: int) -> tuple[int, int]:
     if not lo_min <= lo <= hi:
         raise ValueError(f"{name} must satisfy {lo_min} <= lo <= hi, got {value!r}")
     return lo, hi
+
+
+def section_keys(function) -> tuple[str, ...]:
+    """The keyword arguments a config section may give the map generator ``function``
+    (``random_traffic``, ``random_current``): all but the scenario, the seed and the track, which the
+    caller sets."""
+    return tuple(n for n in inspect.signature(function).parameters if n not in ("scenario", "seed", "track"))

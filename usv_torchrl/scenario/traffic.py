@@ -43,13 +43,16 @@ from usv_torchrl.scenario.ranges import count_range, number_range
 from usv_torchrl.scenario.schema import Scenario, ScenarioError, Vessel
 from usv_torchrl.scenario.tracks import rounded, track_of, track_point
 
-__all__ = ["ENCOUNTER_KINDS", "random_traffic"]
+__all__ = ["ENCOUNTER_KINDS", "TRAFFIC_SEED_TAG", "random_traffic"]
 
 #: The encounters ``random_traffic`` draws, named by the boat's role.
 ENCOUNTER_KINDS = ("head_on", "crossing_starboard", "crossing_port", "overtaking", "overtaken")
 #: Fastest vessel of a head-on or crossing encounter, as a multiple of the boat's speed, for which
 #: the course bounds above keep the encounter in its rule.
 MAX_CROSSING_SPEED_RATIO = 1.4
+#: The last entry of a generated map's traffic seed (``[seed, map number, TRAFFIC_SEED_TAG]``, training
+#: pools and suites alike): its vessels draw from a stream apart from its obstacles' and its current's.
+TRAFFIC_SEED_TAG = 13
 _DRAWS_PER_VESSEL = 50
 def _course_and_speed(rng: np.random.Generator, kind: str, speed_range, boat_speed: float) -> tuple[float, float]:
     """The vessel's course relative to the boat's (deg) and its speed, for encounter ``kind``."""

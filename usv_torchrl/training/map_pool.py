@@ -27,9 +27,10 @@ from typing import Any
 
 from usv_torchrl.errors import ConfigError
 from usv_torchrl.scenario import Scenario, ScenarioError
-from usv_torchrl.scenario.currents import random_current
+from usv_torchrl.scenario.currents import CURRENT_SEED_TAG, random_current
 from usv_torchrl.scenario.generator import GENERATOR_KINDS, random_scenarios
-from usv_torchrl.scenario.traffic import random_traffic
+from usv_torchrl.scenario.ranges import section_keys
+from usv_torchrl.scenario.traffic import TRAFFIC_SEED_TAG, random_traffic
 
 __all__ = ["GeneratorConfig", "is_generated", "generator_config", "map_pool", "validation_maps",
            "curriculum_limit"]
@@ -37,15 +38,9 @@ __all__ = ["GeneratorConfig", "is_generated", "generator_config", "map_pool", "v
 #: Offset between the pool's seed and the held-out maps' seed (any fixed value works: maps from
 #: different SeedSequence roots are independent draws).
 VALIDATION_SEED_OFFSET = 1_000_003
-#: Tags the traffic's seeds (``[seed, map number, TRAFFIC_SEED_TAG]``), apart from the maps' own.
-TRAFFIC_SEED_TAG = 13
-#: Tags the currents' seeds (``[seed, map number, CURRENT_SEED_TAG]``), apart from the maps' and
-#: the traffic's (the tags of the suites, ``usv_torchrl.evaluation.suite``).
-CURRENT_SEED_TAG = 17
-#: Keys of the ``traffic`` sub-section: the keyword arguments of ``random_traffic``.
-TRAFFIC_KEYS = ("n_vessels", "encounters", "speed_range", "radius_range", "boat_speed", "meet_fraction")
-#: Keys of the ``current`` sub-section: the keyword arguments of ``random_current``.
-CURRENT_KEYS = ("n_vortices", "speed_range", "drift_share", "core_radius_range", "along", "offset", "boat_speed")
+#: Keys of the ``traffic`` and ``current`` sub-sections: the keyword arguments of their generators.
+TRAFFIC_KEYS = section_keys(random_traffic)
+CURRENT_KEYS = section_keys(random_current)
 
 
 @dataclass
