@@ -300,3 +300,24 @@ def test_the_traffic_generalist_trains_among_currents_with_the_flow_sensor(tmp_p
     actor, state = load_actor(export_actor(run, tmp_path / "actor.pt", note="test"))
     assert state["env_options"]["observe_current"] is True and state["env_options"]["k_vessels"] == 3
     assert actor.prior.observe_current and actor.prior.observation_dim == state["observation_dim"]
+
+
+@pytest.mark.e2e
+def test_the_water_generalist_trains_on_the_vo_prior_from_cached_priors_and_its_model_keeps_it(tmp_path):
+    from usv_torchrl.controllers.velocity_obstacle import VelocityObstaclePolicy
+    from usv_torchrl.evaluate import load_actor
+
+    run = tmp_path / "run"
+    cfg = load_config(overrides=[
+        "+experiment=generalist_water", "scenario.generator.n_maps=4", "eval.suite_maps=2",
+        "eval.interval_episodes=1000", "checkpoint.interval_episodes=1000", "frames=600", "episodes=100000",
+        f"run_dir={run}", *TINY, "algo.warmup_frames=0", "algo.actor_start_updates=4",
+    ])
+    pool, held_out, _ = load_map_pool(cfg)
+    assert all(s.current is not None and 2 <= len(s.vessels) <= 8 for s in [*pool, *held_out])
+    result = train(cfg)
+    assert result["maps"] == 2 and result["updates"] > 0
+    actor, state = load_actor(export_actor(run, tmp_path / "actor.pt", note="test"))
+    assert state["env_options"]["k_vessels"] == 8 and state["env_options"]["observe_current"] is True
+    assert isinstance(actor.prior, VelocityObstaclePolicy) and (actor.prior.k, actor.prior.k_vessels) == (8, 8)
+    assert actor.in_keys == ["observation"]  # the exported actor computes its prior itself

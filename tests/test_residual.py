@@ -139,3 +139,78 @@ def test_the_configured_residual_actor_reads_the_vessel_slots_off_the_layout():
     algo = make_algorithm(cfg, [make_environment(cfg, load_scenario(cfg))])
     prior = algo.actor.prior
     assert isinstance(prior, MovingPotentialFieldPolicy) and (prior.k, prior.k_vessels) == (3, 2)
+
+
+def _traffic_obs(k_vessels=3, observe_current=False):
+    from usv_torchrl.scenario.traffic import random_traffic
+
+    torch.manual_seed(0)
+    maps = [random_traffic(m, seed=i, n_vessels=(2, 4)) for i, m in enumerate(MAPS)]
+    env = USVEnv(maps, batch_size=[4], k_nearest=8, k_vessels=k_vessels, observe_current=observe_current)
+    return env.rollout(4, break_when_any_done=False)["observation"].reshape(-1, env.observation_dim), env
+
+
+def test_the_velocity_obstacle_prior_and_its_errors():
+    from usv_torchrl.controllers.velocity_obstacle import VelocityObstaclePolicy
+
+    obs, env = _traffic_obs()
+    actor = build_residual_actor(env.observation_dim, 8, 10.0, LIMITS, hidden=(32,), k_vessels=3,
+                                 prior="velocity_obstacle", prior_gains={"vessel_horizon": 6.0})
+    assert isinstance(actor.prior, VelocityObstaclePolicy) and actor.prior.vessel_horizon == 6.0
+    reference = VelocityObstaclePolicy(8, 3, 10.0, LIMITS, vessel_horizon=6.0).actions(obs)
+    a = actor(TensorDict({"observation": obs}, [obs.shape[0]]))["action"]
+    assert (a - reference).abs().max() < 0.02  # the correction starts near zero, on the VO planner
+    with pytest.raises(ValueError, match=r"algo.residual.vo_params: unknown key\(s\) \['repulsive_gain'\] "
+                                         r"of the velocity_obstacle prior; known: \['n_headings'"):
+        build_residual_actor(env.observation_dim, 8, 10.0, LIMITS, k_vessels=3, prior="velocity_obstacle",
+                             prior_gains={"repulsive_gain": 0.2})
+    with pytest.raises(ValueError, match=r"algo.residual.prior: unknown prior 'vo' \(known: potential_field, "
+                                         r"velocity_obstacle\)"):
+        build_residual_actor(env.observation_dim, 8, 10.0, LIMITS, k_vessels=3, prior="vo")
+    with pytest.raises(ValueError, match=r"observation has 68 features, the velocity-obstacle planner "
+                                         r"expects 47 \(k=8, k_vessels=0"):
+        build_residual_actor(env.observation_dim, 8, 10.0, LIMITS, prior="velocity_obstacle")
+
+
+def test_a_cached_prior_is_stored_per_transition_and_read_by_the_loss():
+    """``algo.residual.cache_prior``: the buffer holds the prior's action for the observation and the
+    next one, equal to computing it; the loss's actor and its target read the stored values."""
+    from torchrl.collectors import Collector
+
+    from usv_torchrl.agents.residual import PRIOR_KEY
+    from usv_torchrl.algorithms import make_algorithm
+    from usv_torchrl.controllers.velocity_obstacle import VelocityObstaclePolicy
+    from usv_torchrl.training.factories import load_scenario, make_environment
+
+    cfg = load_config(overrides=["algo.residual.enabled=true", "algo.residual.prior=velocity_obstacle",
+                                 "algo.residual.cache_prior=true", "+algo.residual.vo_params.n_headings=11",
+                                 "env.k_nearest=3", "env.k_vessels=2", "algo.n_steps=3",
+                                 "scenario_file=conf/suites/imazu/imazu_05.yaml", *TINY])
+    torch.manual_seed(0)
+    algo = make_algorithm(cfg, [make_environment(cfg, load_scenario(cfg))])
+    assert isinstance(algo.actor.prior, VelocityObstaclePolicy) and algo.actor.prior.n_headings == 11
+    assert PRIOR_KEY in algo.loss.actor_in_keys  # TorchRL's loss selects the actor's in_keys
+    algo.store([next(iter(Collector(algo.envs[0], algo.policy, frames_per_batch=64, total_frames=-1)))])
+    batch = algo.buffer.sample()
+    for key in ("observation", ("next", "observation")):  # ("next", ...): the state the 3-step target bootstraps from
+        prior_key = PRIOR_KEY if key == "observation" else ("next", PRIOR_KEY)
+        torch.testing.assert_close(batch[prior_key], algo.actor.prior.actions(batch[key]), rtol=0, atol=1e-6)
+    plain = TensorDict({"observation": batch["observation"]}, batch.shape)
+    torch.testing.assert_close(algo.actor(batch.clone())["action"], algo.actor(plain)["action"], rtol=0, atol=1e-6)
+    # the loss reads the stored priors: other values there, other losses
+    with torch.no_grad():
+        loss = algo.loss(batch.clone())
+        wrong = batch.clone()
+        wrong.set(PRIOR_KEY, -wrong[PRIOR_KEY]), wrong.set(("next", PRIOR_KEY), -wrong["next", PRIOR_KEY])
+        other = algo.loss(wrong)
+    assert loss["loss_actor"] != other["loss_actor"] and loss["loss_value"] != other["loss_value"]
+    algo.update(0.0)  # and an update runs on the stored batch
+
+
+def test_the_water_generalist_preset_composes():
+    cfg = load_config(overrides=["+experiment=generalist_water"])
+    assert cfg.algo.name == "generalist_water" and cfg.env.k_vessels == 8 and cfg.env.observe_current
+    assert cfg.algo.residual.prior == "velocity_obstacle" and cfg.algo.residual.cache_prior
+    assert dict(cfg.scenario.generator.current) == {"n_vortices": [1, 3], "speed_range": [0.2, 0.6]}
+    assert dict(cfg.scenario.generator.traffic) == {"n_vessels": [2, 8]}
+    assert not load_config(overrides=["+experiment=generalist_traffic"]).algo.residual.cache_prior

@@ -19,7 +19,7 @@ from typing import Any, ClassVar
 from torchrl.data import Bounded
 
 from usv_torchrl.agents import build_ddpg_agent
-from usv_torchrl.agents.residual import ResidualActor, build_residual_actor
+from usv_torchrl.agents.residual import PRIOR_KEY, ResidualActor, build_residual_actor
 from usv_torchrl.algorithms.base import ActionNoiseMixin, ActorCriticAlgoConfig, Algorithm, NoiseConfig
 from usv_torchrl.algorithms.imitation import EXPERT_KEY, Demonstrator, Imitation, ImitationConfig
 from usv_torchrl.algorithms.loss import (
@@ -65,8 +65,18 @@ class ResidualConfig:
     # > 0: actor loss -Q / mean|Q| + penalty * mean(tanh(MLP)^2): stay near the controller
     # unless the critic says otherwise (the TD3+BC form, with the controller as the reference).
     penalty: float = 0.0
-    # gains of the potential field (``PotentialFieldPolicy`` keyword arguments); empty: its defaults
+    # the controller the correction starts from: potential_field (with vessel slots or the flow sensor
+    # the moving one, the apf_moving baseline) | velocity_obstacle (the vo baseline)
+    prior: str = "potential_field"
+    # the potential field's gains (``PotentialFieldPolicy`` keyword arguments); empty: its defaults
     prior_gains: dict[str, float] = field(default_factory=dict)
+    # the velocity-obstacle planner's parameters (``VelocityObstaclePolicy`` keyword arguments), for
+    # prior: velocity_obstacle (each prior its own block, as algo.td3 is TD3's: a preset's potential-field
+    # gains stay where a derived preset switches the prior)
+    vo_params: dict[str, Any] = field(default_factory=dict)
+    # the prior's actions computed once per stored transition (observation and next observation)
+    # instead of twice in every update; the same actions, batched differently (not bitwise)
+    cache_prior: bool = False
 
 
 @dataclass
@@ -104,18 +114,21 @@ class DDPGAlgoConfig(ActorCriticAlgoConfig):
 
 
 def configured_residual_actor(config: DDPGAlgoConfig, observation_dim: int, env_options: dict,
-                              device) -> ResidualActor:
+                              device, read_cached_prior: bool = False) -> ResidualActor:
     """The residual actor of ``config`` (``algo.residual``, actor widths) for the observation layout
     of the env options ``env_options`` (the number of observed obstacles follows from its size, less
-    the vessel slots and the flow sensor)."""
+    the vessel slots and the flow sensor); ``read_cached_prior``: it reads ``PRIOR_KEY`` where given."""
     env_cfg = USVEnvConfig(**{k: v for k, v in env_options.items() if k in USVEnvConfig.__dataclass_fields__})
     k_vessels, observe_current = int(env_cfg.k_vessels), bool(env_cfg.observe_current)
     k = (observation_dim - observation_size(0, k_vessels, observe_current)) // len(OBSTACLE_FIELDS)
     residual = config.residual
     return build_residual_actor(observation_dim, k, env_cfg.obs_scale, env_cfg.kinematics,
                                 hidden=tuple(config.actor_hidden), activation=config.activation,
-                                scale=float(residual.scale), prior_gains=dict(residual.prior_gains),
-                                device=device, k_vessels=k_vessels, observe_current=observe_current)
+                                scale=float(residual.scale),
+                                prior_gains=dict(residual.vo_params if residual.prior == "velocity_obstacle"
+                                                 else residual.prior_gains),
+                                device=device, k_vessels=k_vessels, observe_current=observe_current,
+                                prior=str(residual.prior), read_cached_prior=read_cached_prior)
 
 
 # ------------------------------------------------------------------------------------ shared base
@@ -140,13 +153,17 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
             critic_hidden=tuple(config.critic_hidden), activation=config.activation, device=device,
             critic_layer_norm=bool(config.critic_layer_norm),
         )
+        self.cache_prior = bool(config.residual.enabled and config.residual.cache_prior)
         if config.residual.enabled:
-            self.actor = configured_residual_actor(config, env.observation_dim, env.options(), device)
+            self.actor = configured_residual_actor(config, env.observation_dim, env.options(), device,
+                                                   read_cached_prior=self.cache_prior)
         self.n_steps = int(config.n_steps)
         if self.n_steps < 1:
             raise ConfigError(f"algo.n_steps must be an int >= 1, got {config.n_steps!r}")
         if self.n_steps > 1:
             self.buffer_keys = (*self.buffer_keys, STEPS_KEY)
+        if self.cache_prior:
+            self.buffer_keys = (*self.buffer_keys, PRIOR_KEY, ("next", PRIOR_KEY))
         self.add_noise(self.actor, env.action_spec, config.noise)
         p = config.per
         self.buffer = build_replay_buffer(size=int(config.buffer_size), batch_size=int(config.batch_size),
@@ -177,6 +194,9 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
         for batch in batches:
             batch = n_step_transitions(batch.select(*self.buffer_keys, strict=False), float(self.config.gamma),
                                        self.n_steps)
+            if self.cache_prior:  # after the n-step window: the prior of the state it bootstraps from
+                batch.set(PRIOR_KEY, self.actor.prior_actions(batch.get("observation")))
+                batch.set(("next", PRIOR_KEY), self.actor.prior_actions(batch.get(("next", "observation"))))
             self.buffer.extend(batch.select(*self.buffer_keys).reshape(-1))
 
     def state_dict(self, with_buffer: bool = False) -> dict[str, Any]:
