@@ -58,8 +58,8 @@ def expand(params) -> list[list[str]]:
 
 
 #: Single-run presets (no sweep): tested where their feature is (tests/test_generalist.py,
-#: tests/test_route_guidance.py).
-SINGLE_RUN = {"generalist", "generalist_local", "generalist_traffic"}
+#: tests/test_route_guidance.py, tests/test_residual.py).
+SINGLE_RUN = {"generalist", "generalist_local", "generalist_traffic", "generalist_water"}
 
 
 def test_every_experiment_file_is_tested():
