@@ -258,6 +258,14 @@ def test_the_ddpg_family_starts_from_demonstrations_and_td3_takes_them_too():
         cfg = load_config(overrides=[*TINY, "algo=td3", "algo.imitation.enabled=true", "algo.warmup_frames=0"])
         make_algorithm(cfg, [make_environment(cfg, load_scenario(cfg), direction="forward")])
 
+def _tiny_preset_config(run, preset: str, *overrides: str):
+    """``+experiment=preset`` on a 4-map pool with 2 held-out maps, for 600 frames of the tiny run."""
+    return load_config(overrides=[
+        f"+experiment={preset}", "scenario.generator.n_maps=4", "eval.suite_maps=2", *overrides,
+        "eval.interval_episodes=1000", "checkpoint.interval_episodes=1000", "frames=600", "episodes=100000",
+        f"run_dir={run}", *TINY, "algo.warmup_frames=0", "algo.actor_start_updates=4",
+    ])
+
 
 @pytest.mark.e2e
 def test_the_traffic_generalist_trains_among_vessels_and_its_model_keeps_the_moving_prior(tmp_path):
@@ -265,11 +273,7 @@ def test_the_traffic_generalist_trains_among_vessels_and_its_model_keeps_the_mov
     from usv_torchrl.evaluate import load_actor
 
     run = tmp_path / "run"
-    cfg = load_config(overrides=[
-        "+experiment=generalist_traffic", "scenario.generator.n_maps=4", "eval.suite_maps=2",
-        "eval.interval_episodes=1000", "checkpoint.interval_episodes=1000", "frames=600", "episodes=100000",
-        f"run_dir={run}", *TINY, "algo.warmup_frames=0", "algo.actor_start_updates=4",
-    ])
+    cfg = _tiny_preset_config(run, "generalist_traffic")
     pool, held_out, _ = load_map_pool(cfg)
     assert all(2 <= len(s.vessels) <= 8 for s in [*pool, *held_out])  # the traffic suite's vessel counts
     assert all(10 <= len(s.obstacles) <= 20 for s in pool)
@@ -286,12 +290,8 @@ def test_the_traffic_generalist_trains_among_currents_with_the_flow_sensor(tmp_p
     from usv_torchrl.evaluate import load_actor
 
     run = tmp_path / "run"
-    cfg = load_config(overrides=[
-        "+experiment=generalist_traffic", "scenario.generator.n_maps=4", "eval.suite_maps=2",
-        "scenario.generator.current={speed_range:[0.2,0.6]}", "env.observe_current=true",
-        "eval.interval_episodes=1000", "checkpoint.interval_episodes=1000", "frames=600", "episodes=100000",
-        f"run_dir={run}", *TINY, "algo.warmup_frames=0", "algo.actor_start_updates=4",
-    ])
+    cfg = _tiny_preset_config(run, "generalist_traffic", "scenario.generator.current={speed_range:[0.2,0.6]}",
+                              "env.observe_current=true")
     pool, held_out, _ = load_map_pool(cfg)
     assert all(s.current is not None and s.current.max_speed_bound <= 0.6 for s in [*pool, *held_out])
     assert all(2 <= len(s.vessels) <= 8 for s in pool)
@@ -308,11 +308,7 @@ def test_the_water_generalist_trains_on_the_vo_prior_from_cached_priors_and_its_
     from usv_torchrl.evaluate import load_actor
 
     run = tmp_path / "run"
-    cfg = load_config(overrides=[
-        "+experiment=generalist_water", "scenario.generator.n_maps=4", "eval.suite_maps=2",
-        "eval.interval_episodes=1000", "checkpoint.interval_episodes=1000", "frames=600", "episodes=100000",
-        f"run_dir={run}", *TINY, "algo.warmup_frames=0", "algo.actor_start_updates=4",
-    ])
+    cfg = _tiny_preset_config(run, "generalist_water")
     pool, held_out, _ = load_map_pool(cfg)
     assert all(s.current is not None and 2 <= len(s.vessels) <= 8 for s in [*pool, *held_out])
     result = train(cfg)
