@@ -19,7 +19,8 @@ _spec.loader.exec_module(reproduce)
 def test_every_experiment_of_the_results_has_a_command(tmp_path, capsys):
     shipped = {p.stem for p in (ROOT / "conf" / "experiment").glob("*.yaml")}
     # the generalist experiments have their own benchmarks (generalist_suite.py, named_suites.py)
-    assert set(reproduce.EXPERIMENTS) == shipped - {"generalist", "generalist_local", "generalist_traffic"}
+    generalists = {"generalist", "generalist_local", "generalist_traffic", "generalist_water"}
+    assert set(reproduce.EXPERIMENTS) == shipped - generalists
     assert reproduce.main(["--dry-run", "--out", str(tmp_path), "--seeds", "3", "4", "--", "frames=500"]) == 0
     printed = capsys.readouterr().out
     for name in reproduce.EXPERIMENTS:
