@@ -6,7 +6,10 @@ Rolls each residual actor out greedily on the held-out suite (``--maps`` generat
 ``--seed``, as ``benchmarks/generalist_suite.py``), then over every visited state prints the mean
 absolute correction ``scale * tanh(MLP)`` and the mean absolute difference between the clipped
 action and the prior's action, per action component (steering, throttle), in action units
-(the action space is [-1, 1]). Near zero means the policy is its prior.
+(the action space is [-1, 1]). Near zero means the policy is its prior. ``--suite NAME`` rolls out
+on a named suite instead (``conf/suite/NAME.yaml``: ``imazu``, ``traffic``, ``currents``, ...).
+
+    .venv/bin/python benchmarks/residual_correction.py models/generalist_water.pt --suite traffic
 """
 
 from __future__ import annotations
@@ -16,12 +19,14 @@ import sys
 from pathlib import Path
 
 import torch
+import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from usv_torchrl.agents.residual import ResidualActor  # noqa: E402
 from usv_torchrl.evaluate import load_actor  # noqa: E402
-from usv_torchrl.evaluation.suite import first_done_step, generated_suite, make_suite_env  # noqa: E402
+from usv_torchrl.evaluation.suite import first_done_step, generated_suite, make_suite_env, suite_maps  # noqa: E402
+from usv_torchrl.resources import conf_dir  # noqa: E402
 
 
 def main() -> None:
@@ -29,10 +34,14 @@ def main() -> None:
     parser.add_argument("checkpoint", nargs="+", help="residual actors (exported files or runs)")
     parser.add_argument("--maps", type=int, default=200)
     parser.add_argument("--seed", type=int, default=2026)
+    parser.add_argument("--suite", help="a named suite (conf/suite/NAME.yaml) instead of --maps / --seed")
     args = parser.parse_args()
     torch.set_num_threads(1)
     torch.set_grad_enabled(False)
-    maps = generated_suite(args.maps, args.seed, size=(20.0, 20.0), n_obstacles=(20, 40))
+    if args.suite:
+        maps = suite_maps(yaml.safe_load((conf_dir() / "suite" / f"{args.suite}.yaml").read_text()))
+    else:
+        maps = generated_suite(args.maps, args.seed, size=(20.0, 20.0), n_obstacles=(20, 40))
     print("| policy | states | mean abs correction (steer, throttle) | mean abs action - prior (steer, throttle) |")
     print("|---|---|---|---|")
     for ck in args.checkpoint:
