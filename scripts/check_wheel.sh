@@ -42,7 +42,8 @@ import sys, zipfile
 names = set(zipfile.ZipFile(sys.argv[1]).namelist())
 need = ["usv_torchrl/conf/config.yaml", "usv_torchrl/conf/evaluate.yaml", "usv_torchrl/conf/scenario/paper_20x20.yaml",
         "usv_torchrl/models/generalist.pt", "usv_torchrl/models/generalist_local.pt",
-        "usv_torchrl/models/generalist_traffic.pt", "usv_torchrl/resources.py"]
+        "usv_torchrl/models/generalist_traffic.pt", "usv_torchrl/models/generalist_water.pt",
+        "usv_torchrl/resources.py"]
 missing = [n for n in need if n not in names]
 assert not missing, f"wheel lacks {missing}"
 print(f"check_wheel: {sys.argv[1].rsplit('/', 1)[-1]}: {len(names)} files, conf/ and models/ inside")

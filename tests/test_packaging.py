@@ -18,7 +18,7 @@ import pytest
 from usv_torchrl import resources
 
 ROOT = Path(__file__).resolve().parents[1]
-SHIPPED = {"generalist", "generalist_local", "generalist_traffic"}
+SHIPPED = {"generalist", "generalist_local", "generalist_traffic", "generalist_water"}
 
 
 def test_the_checkout_conf_presets_and_models_are_found():

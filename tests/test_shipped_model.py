@@ -2,7 +2,9 @@
 
 ``models/generalist.pt`` is the route-guided policy (``+experiment=generalist``),
 ``models/generalist_local.pt`` the first, local-only one (``+experiment=generalist_local``),
-``models/generalist_traffic.pt`` the route-guided one trained among vessels (``+experiment=generalist_traffic``).
+``models/generalist_traffic.pt`` the route-guided one trained among vessels (``+experiment=generalist_traffic``),
+``models/generalist_water.pt`` the one trained among vessels and currents on the VO prior
+(``+experiment=generalist_water``).
 """
 
 from __future__ import annotations
@@ -23,7 +25,8 @@ ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "models" / "generalist.pt"
 #: file -> (algo name, env guidance) it was trained with
 SHIPPED = {"generalist.pt": ("generalist_route", "route"), "generalist_local.pt": ("generalist", "none"),
-           "generalist_traffic.pt": ("generalist_traffic", "route")}
+           "generalist_traffic.pt": ("generalist_traffic", "route"),
+           "generalist_water.pt": ("generalist_water", "route")}
 
 
 @pytest.mark.parametrize("name", sorted(SHIPPED))
@@ -59,6 +62,18 @@ def test_the_traffic_model_sees_three_vessels_through_the_moving_potential_field
     assert state["env_options"]["k_vessels"] == 3 and not state["env_options"].get("observe_current", False)
     assert isinstance(actor.prior, MovingPotentialFieldPolicy) and (actor.prior.k, actor.prior.k_vessels) == (8, 3)
     assert state["header"]["observation"]["k_vessels"] == 3 and state["config"]["algo"]["residual"]["enabled"]
+
+
+def test_the_water_model_sees_eight_vessels_and_the_current_through_the_velocity_obstacle_planner():
+    from usv_torchrl.controllers.velocity_obstacle import VelocityObstaclePolicy
+
+    actor, state = load_actor(ROOT / "models" / "generalist_water.pt")
+    assert state["env_options"]["k_vessels"] == 8 and state["env_options"]["observe_current"] is True
+    assert isinstance(actor.prior, VelocityObstaclePolicy) and (actor.prior.k, actor.prior.k_vessels) == (8, 8)
+    assert actor.in_keys == ["observation"]  # trained on cached priors, it computes its own when it plans
+    residual = state["config"]["algo"]["residual"]
+    assert residual["prior"] == "velocity_obstacle" and residual["cache_prior"] is True
+    assert state["header"]["observation"]["dim"] == state["observation_dim"] == actor.prior.observation_dim
 
 
 @pytest.mark.e2e
