@@ -2,8 +2,8 @@
 
     .venv/bin/python benchmarks/heldout_maps.py --preset generalist_water vo apf_moving path_follower_replan
 
-Builds the ``eval.suite_maps`` validation maps of ``+experiment=PRESET`` (``training.map_pool.
-validation_maps``: the pool's distribution, with its traffic and currents, from the pool's seed +
+Builds the ``eval.suite_maps`` validation maps of ``+experiment=PRESET`` (``training.factories.
+load_validation_maps``: the pool's distribution, with its traffic and currents, from the pool's seed +
 1000003) and evaluates each policy (a built-in name or a checkpoint, as ``checkpoint=``) on them,
 one markdown row each: success, collision and timeout rates, median path / shortest path. Extra
 Hydra overrides for the preset follow ``--``.
@@ -16,13 +16,11 @@ import sys
 from pathlib import Path
 
 import torch
-from omegaconf import OmegaConf
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from usv_torchrl.evaluate import evaluate_suite  # noqa: E402
-from usv_torchrl.training.factories import load_config  # noqa: E402
-from usv_torchrl.training.map_pool import generator_config, validation_maps  # noqa: E402
+from usv_torchrl.training.factories import load_config, load_validation_maps  # noqa: E402
 
 
 def main() -> None:
@@ -34,9 +32,9 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     torch.set_grad_enabled(False)
     cfg = load_config(overrides=[f"+experiment={args.preset}", *[o for o in overrides if o != "--"]])
-    name = cfg.scenario.get("name", "random")
-    gen = generator_config(OmegaConf.to_container(cfg.scenario, resolve=True), source=f"conf/scenario/{name}.yaml")
-    maps = validation_maps(gen, int(cfg.eval.suite_maps), name=f"{name}_heldout")
+    maps = load_validation_maps(cfg)
+    if maps is None:
+        raise SystemExit(f"+experiment={args.preset} trains on one fixed map: it has no held-out maps")
     print(f"| policy | maps | success | collision | timeout | median path ratio |  (+experiment={args.preset})")
     print("|---|---:|---:|---:|---:|---:|")
     for policy in args.policies:

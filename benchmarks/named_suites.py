@@ -23,7 +23,6 @@ import time
 from pathlib import Path
 
 import torch
-import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -33,8 +32,7 @@ from traffic_baselines import _failures  # noqa: E402
 
 from usv_torchrl.controllers.traffic import TRAFFIC_BUILTINS  # noqa: E402
 from usv_torchrl.evaluate import BUILTIN_POLICIES, evaluate_suite  # noqa: E402
-from usv_torchrl.evaluation.suite import suite_maps  # noqa: E402
-from usv_torchrl.resources import conf_dir  # noqa: E402
+from usv_torchrl.evaluation.suite import named_suite_config, suite_maps  # noqa: E402
 
 SUITES = ("imazu", "traffic", "currents")
 BUILTINS = ("shortest_path", "apf", "apf_route", "path_follower", *TRAFFIC_BUILTINS)
@@ -62,7 +60,7 @@ def main() -> None:
     print("| suite | policy | maps | success | collision | near miss | COLREG compliant | median path ratio | s |")
     print("|---|---|---|---|---|---|---|---|---|")
     for name in args.suite or SUITES:
-        config = yaml.safe_load((conf_dir() / "suite" / f"{name}.yaml").read_text())
+        config = named_suite_config(name)
         if args.maps is not None and config.get("generator"):
             config["n_maps"] = args.maps
         maps = suite_maps(config)

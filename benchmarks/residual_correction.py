@@ -19,14 +19,18 @@ import sys
 from pathlib import Path
 
 import torch
-import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from usv_torchrl.agents.residual import ResidualActor  # noqa: E402
 from usv_torchrl.evaluate import load_actor  # noqa: E402
-from usv_torchrl.evaluation.suite import first_done_step, generated_suite, make_suite_env, suite_maps  # noqa: E402
-from usv_torchrl.resources import conf_dir  # noqa: E402
+from usv_torchrl.evaluation.suite import (  # noqa: E402
+    first_done_step,
+    generated_suite,
+    make_suite_env,
+    named_suite_config,
+    suite_maps,
+)
 
 
 def main() -> None:
@@ -39,7 +43,7 @@ def main() -> None:
     torch.set_num_threads(1)
     torch.set_grad_enabled(False)
     if args.suite:
-        maps = suite_maps(yaml.safe_load((conf_dir() / "suite" / f"{args.suite}.yaml").read_text()))
+        maps = suite_maps(named_suite_config(args.suite))
     else:
         maps = generated_suite(args.maps, args.seed, size=(20.0, 20.0), n_obstacles=(20, 40))
     print("| policy | states | mean abs correction (steer, throttle) | mean abs action - prior (steer, throttle) |")

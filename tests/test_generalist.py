@@ -12,7 +12,7 @@ from usv_torchrl.errors import ConfigError
 from usv_torchrl.scenario import Circle, Scenario, ScenarioError
 from usv_torchrl.train import train
 from usv_torchrl.training.checkpoint import ACTOR_FORMAT, export_actor, load_checkpoint
-from usv_torchrl.training.factories import load_config, load_map_pool, load_scenario
+from usv_torchrl.training.factories import load_config, load_map_pool, load_scenario, load_validation_maps
 from usv_torchrl.training.map_pool import (
     GeneratorConfig,
     curriculum_limit,
@@ -63,6 +63,9 @@ def test_random_scenario_config_gives_a_pool_not_one_map():
     with pytest.raises(ValueError, match="load_map_pool"):
         load_scenario(cfg)
     assert load_map_pool(load_config()) is None  # a fixed-map run
+    # the held-out maps alone, without building the pool: the same maps
+    assert [m.to_dict() for m in load_validation_maps(cfg)] == [m.to_dict() for m in held_out]
+    assert load_validation_maps(load_config()) is None
 
 
 # ---------------------------------------------------------------------------------- curriculum

@@ -24,6 +24,7 @@ from typing import Any, Sequence
 
 import numpy as np
 import torch
+import yaml
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from usv_torchrl.envs.usv_env import USVEnv
@@ -159,6 +160,13 @@ def _generator_kwargs(value: Any, key: str, function) -> dict[str, Any]:
     if unknown:
         raise ValueError(f"suite.{key}.{unknown[0]}: unknown key ({function.__name__} takes {', '.join(allowed)})")
     return dict(value)
+
+
+def named_suite_config(name: str) -> dict[str, Any]:
+    """The ``suite`` node of a named suite as a plain mapping: ``conf/suite/<name>.yaml``, read as
+    ``evaluate suite=<name>`` reads it (for :func:`suite_maps`)."""
+    path = conf_dir() / "suite" / f"{name}.yaml"
+    return yaml.safe_load(path.read_text())
 
 
 def suite_maps(suite: Mapping[str, Any]) -> list[Scenario]:

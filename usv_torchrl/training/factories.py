@@ -80,14 +80,31 @@ def load_map_pool(cfg: DictConfig):
     ``pool`` is what training resets draw from (ordered easy to hard), ``held_out`` the
     ``eval.suite_maps`` maps of the periodic evaluations. ``None`` for a fixed-map run.
     """
+    generated = _generated_scenario(cfg)
+    if generated is None:
+        return None
+    gen, name = generated
+    return map_pool(gen, name=name), load_validation_maps(cfg), gen
+
+
+def load_validation_maps(cfg: DictConfig):
+    """The ``held_out`` maps of :func:`load_map_pool` alone (no pool is built); ``None`` for a fixed-map run."""
+    generated = _generated_scenario(cfg)
+    if generated is None:
+        return None
+    gen, name = generated
+    return validation_maps(gen, int(cfg.eval.suite_maps), name=f"{name}_heldout")
+
+
+def _generated_scenario(cfg: DictConfig):
+    """``(generator_config, name)`` of a generated scenario; ``None`` for a fixed-map run."""
     if cfg.get("scenario_file"):
         return None
     data = OmegaConf.to_container(cfg.scenario, resolve=True)
     if not is_generated(data):
         return None
     name = data.get("name", "random")
-    gen = generator_config(data, source=f"conf/scenario/{name}.yaml")
-    return map_pool(gen, name=name), validation_maps(gen, int(cfg.eval.suite_maps), name=f"{name}_heldout"), gen
+    return generator_config(data, source=f"conf/scenario/{name}.yaml"), name
 
 
 def make_environment(
