@@ -6,8 +6,11 @@
 #
 #   bash scripts/check_wheel.sh          # from anywhere; KEEP=1 keeps the temporary folder
 #
-# Needs network access to the package index (the wheel's dependencies, torch included, install
-# into the fresh venv: about 1-2 minutes when pip's cache holds them).
+# The wheel installs with --no-deps; its dependencies are linked (symlinks, no copy) from the
+# project's .venv, which `scripts/setup.sh` resolved from the same pyproject.toml, and `pip check`
+# then proves every requirement the wheel declares is met. A second full torch install (about 6 GB)
+# once filled a CI machine's disk. FULL=1 installs the dependencies from the index instead (network;
+# about 1-2 minutes when pip's cache holds them); so does a checkout without .venv.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT="$PWD"
@@ -49,9 +52,27 @@ assert not missing, f"wheel lacks {missing}"
 print(f"check_wheel: {sys.argv[1].rsplit('/', 1)[-1]}: {len(names)} files, conf/ and models/ inside")
 EOF
 
-# 2. A fresh venv with the wheel and its dependencies (the real install, torch included).
-step "installing the wheel into the fresh venv"
-quiet "$VENV/bin/python" -m pip install "$WHEEL"
+# 2. A fresh venv with the wheel and its dependencies: linked from the project's venv (skipping
+#    its editable usv_torchrl and pip; setuptools too, whose version torch pins), or installed.
+DEPS="$ROOT/.venv/lib/python3.11/site-packages"
+SITE="$("$VENV/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')"
+if [ "${FULL:-0}" != 1 ] && [ -d "$DEPS/torch" ]; then
+    step "installing the wheel (--no-deps) into the fresh venv, dependencies linked from $DEPS"
+    rm -rf "$SITE"/setuptools "$SITE"/setuptools-* "$SITE"/pkg_resources "$SITE"/_distutils_hack "$SITE"/distutils-precedence.pth
+    for entry in "$DEPS"/*; do
+        name="$(basename "$entry")"
+        case "$name" in
+            usv_torchrl*|__editable__*|_usv_torchrl*|pip|pip-*|__pycache__) continue;;
+        esac
+        [ -e "$SITE/$name" ] || ln -s "$entry" "$SITE/$name"
+    done
+    quiet "$VENV/bin/python" -m pip install --no-deps "$WHEEL"
+    quiet "$VENV/bin/python" -m pip check
+    echo "check_wheel: pip check: the wheel's requirements are met"
+else
+    step "installing the wheel and its dependencies from the index into the fresh venv"
+    quiet "$VENV/bin/python" -m pip install "$WHEEL"
+fi
 
 # 3. The entry points, from a directory outside the checkout, with no path back into it.
 cd "$WORK"
