@@ -98,6 +98,24 @@ def test_critic_first_then_actor_and_the_checkpoint_rebuilds_the_residual_actor(
     assert torch.load(out, weights_only=False)["trained"]["note"] == "tiny test run"
 
 
+@pytest.mark.e2e
+@pytest.mark.parametrize("penalty", [0.0, 1.0])
+def test_the_size_of_the_correction_is_logged_with_or_without_the_penalty(penalty, tmp_path):
+    cfg = load_config(overrides=["algo.residual.enabled=true", f"algo.residual.penalty={penalty}",
+                                 "algo.actor_start_updates=100", "env.k_nearest=3", f"run_dir={tmp_path}", *TINY])
+    from torchrl.collectors import Collector
+
+    from usv_torchrl.algorithms import make_algorithm
+    from usv_torchrl.training.factories import load_scenario, make_environment
+
+    algo = make_algorithm(cfg, [make_environment(cfg, load_scenario(cfg))])
+    algo.store([next(iter(Collector(algo.envs[0], algo.policy, frames_per_batch=64, total_frames=-1)))])
+    assert 0.0 <= algo.update(0.0)["residual_correction"] < 2 * 0.02**2  # starts near zero
+    last = algo.actor.net[-1]
+    last.weight.data.zero_(), last.bias.data.fill_(20.0)  # tanh(20) = 1 on both action dimensions
+    assert algo.update(0.0)["residual_correction"] == pytest.approx(2.0)  # critic only: the actor stays so
+
+
 def test_td3_takes_the_residual_actor_too():
     cfg = load_config(overrides=["algo.family=td3", "algo.residual.enabled=true", "env.k_nearest=3", *TINY])
     from usv_torchrl.algorithms import make_algorithm

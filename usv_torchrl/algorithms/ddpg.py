@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
+import torch
 from torchrl.data import Bounded
 
 from usv_torchrl.agents import build_ddpg_agent
@@ -292,12 +293,19 @@ class DDPGAlgorithm(OffPolicyActorCritic):
         if actor_loss_fn is None and residual.enabled and float(residual.penalty) > 0:
             actor_loss_fn = self._residual_actor_loss
         self.updates += 1
+        self.last_penalty = None
         metrics = update_step(self.loss, self.actor_opt, self.critic_opt, self.target_updater, sample,
                               self.buffer, self.config.max_grad_norm, actor_loss_fn=actor_loss_fn,
                               step_actor=self.updates > int(self.config.actor_start_updates),
                               forward=self.loss_forward)
         if self.imitation is not None:
             metrics["bc_error"] = self.imitation.last_bc
+        if residual.enabled:
+            # how far the learned part moves the prior (train/residual_correction): whether the RL drives
+            if self.last_penalty is None:
+                with torch.no_grad():
+                    self.last_penalty = float(self.actor.correction(sample.get("observation")).pow(2).sum(-1).mean())
+            metrics["residual_correction"] = self.last_penalty
         return metrics
 
     def _residual_actor_loss(self, loss_td, batch):
