@@ -3,6 +3,7 @@
     .venv/bin/python benchmarks/env_throughput.py            # full run (~3-5 min on 2 cores)
     .venv/bin/python benchmarks/env_throughput.py --quick    # short run (~30 s)
     .venv/bin/python benchmarks/env_throughput.py --profile  # + where the time goes at N = 8192
+    .venv/bin/python benchmarks/env_throughput.py --traffic --profile  # + the same with the vessels
     .venv/bin/python benchmarks/env_throughput.py --threads 2 1  # one set of tables per thread count
     .venv/bin/python benchmarks/env_throughput.py --traffic  # + 8 vessels and a current per map (issue #13)
     .venv/bin/python benchmarks/env_throughput.py --generalist  # + the route-guided generalist's env (K=8)
@@ -165,20 +166,26 @@ def fmt(x: float) -> str:
     return f"{x:,.0f}"
 
 
-def profile_rollout(scenario_name: str, n: int, steps: int) -> None:
-    """Top ops (torch.profiler) and top Python functions (cProfile) of a rollout at ``N = n``."""
+def profile_rollout(scenario_name: str, n: int, steps: int, traffic: bool = False) -> None:
+    """Top ops (torch.profiler) and top Python functions (cProfile) of a rollout at ``N = n``; with
+    ``traffic`` on the scenario with 8 vessels and a current (``--traffic``'s rows)."""
     import cProfile
     import io
     import pstats
 
     from torch.profiler import ProfilerActivity, profile
 
-    env = USVEnv(resolve_scenario(scenario_name), batch_size=[n])
+    if traffic:
+        env = USVEnv(with_traffic(resolve_scenario(scenario_name)), batch_size=[n], **TRAFFIC_OPTIONS)
+        label = f"{scenario_name} + 8 vessels and a current, N={n}, K=5, 3 vessel slots"
+    else:
+        env = USVEnv(resolve_scenario(scenario_name), batch_size=[n])
+        label = f"{scenario_name}, N={n}, K=5"
     env.rollout(5, break_when_any_done=False)
     t0 = time.perf_counter()
     env.rollout(steps, break_when_any_done=False)
     wall = time.perf_counter() - t0
-    print(f"\n#### Profile ({torch.get_num_threads()} thread(s)): rollout({steps}) on {scenario_name}, N={n}, K=5 "
+    print(f"\n#### Profile ({torch.get_num_threads()} thread(s)): rollout({steps}) on {label} "
           f"({fmt(n * steps / wall)} env-steps/s unprofiled, {wall * 1e3 / steps:.2f} ms per step)\n")
 
     with profile(activities=[ProfilerActivity.CPU]) as prof:
@@ -211,6 +218,10 @@ def profile_rollout(scenario_name: str, n: int, steps: int) -> None:
         ("usv_env.py", "_reset"), ("utils.py", "_update_during_reset"), ("geometry.py", "nearest_offsets_xy"),
         ("common.py", "_step_proc_data"), ("utils.py", "step_mdp"), ("_td.py", "__init__"),
         ("common.py", "rand_action"), ("_torch_func.py", "_stack"),
+        # the vessels and the current (with traffic)
+        ("vessels.py", "advance"), ("vessels.py", "swept_vessel_hits"), ("usv_env.py", "_vessel_block"),
+        ("vessels.py", "closest_approach"), ("usv_env.py", "_traffic_output"), ("usv_env.py", "_vessel_clearance"),
+        ("currents.py", "velocity"), ("usv_env.py", "_reset_vessels"),
     ]
     stats = st.stats  # {(file, line, name): (cc, nc, tt, ct, callers)}
     for fname, func in wanted:
@@ -305,6 +316,8 @@ def run_tables(args, seconds: float, repeats: int, threads: int) -> None:
         compare(args, max(args.sizes), threads)
     if args.profile:
         profile_rollout(first, big, steps=10 if args.quick else 30)
+        if args.traffic:
+            profile_rollout(first, big, steps=10 if args.quick else 30, traffic=True)
         print()
 
 
@@ -362,7 +375,8 @@ def main(argv=None) -> int:
     ap.add_argument("--compare-rounds", type=int, default=3, help="alternations of --compare (default 3)")
     ap.add_argument("--compare-steps", type=int, default=60, help="rollout length of --compare (default 60)")
     ap.add_argument("--profile", action="store_true",
-                    help="also profile rollout at the largest N on the first scenario")
+                    help="also profile rollout at the largest N on the first scenario (and with --traffic "
+                         "on it with the vessels and the current)")
     args = ap.parse_args(argv)
     seconds = args.seconds if args.seconds is not None else (0.3 if args.quick else 1.5)
     repeats = args.repeats if args.repeats is not None else (1 if args.quick else 3)

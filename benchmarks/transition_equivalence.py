@@ -54,6 +54,9 @@ def cases():
         direction="both")
     yield "traffic_pool", [with_traffic(s) for s in pool[:8]], 256, 60, dict(
         map_sampling="per_reset", k_nearest=8, k_vessels=2, guidance="route")
+    # vessels and a current unobserved (the step computes both itself), and one boat (its own reset path)
+    yield "traffic_unobserved", [with_traffic(paper)], 256, 60, dict(k_nearest=5, vessel_domain_penalty=-0.5)
+    yield "traffic_one_boat", [with_traffic(paper)], 1, 200, dict(k_nearest=5, k_vessels=3, observe_current=True)
 
 
 def record(root: str, out: str, threads: int) -> None:

@@ -186,6 +186,26 @@ def test_flow_sensor_reads_the_current_in_the_boat_frame():
     assert torch.equal(still.reset()["observation"][0, -2:], torch.zeros(2))
 
 
+def test_a_restored_state_steps_in_the_current_at_its_own_position():
+    # The step reuses the current its last observation computed at the boat; set_sim_state moves the
+    # boats without an observation, so the next step must read the current at the restored position.
+    s = Scenario(size=(20, 20), start=(6, 10), goal=(19, 19),
+                 current=Current(vortices=(Vortex((10, 10), 3.0, 3.0),)))
+    env = USVEnv(s, batch_size=[2], observe_current=True, min_speed=0.0)
+    td = env.reset()
+    go = torch.tensor([[0.0, 1.0], [0.5, 1.0]])
+    for _ in range(3):
+        td = env.step(td.set("action", go))["next"]
+    state, before = env.get_sim_state(), td.clone()
+    a = env.step(before.clone().set("action", go))["next"]
+    for _ in range(5):
+        td = env.step(td.set("action", go))["next"]
+    env.set_sim_state(state)
+    b = env.step(before.clone().set("action", go))["next"]
+    assert not torch.equal(a["position"], td["position"])  # the boats had moved on
+    assert torch.equal(a["position"], b["position"]) and torch.equal(a["observation"], b["observation"])
+
+
 def test_observe_current_option_is_validated():
     with pytest.raises(ConfigError, match="observe_current"):
         USVEnv(drift_map(), batch_size=[1], observe_current="yes")

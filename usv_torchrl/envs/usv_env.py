@@ -323,6 +323,11 @@ class USVEnv(EnvBase):
         self._vessel_position = torch.zeros(n, v, 2, device=dev)
         self._vessel_heading = torch.zeros(n, v, device=dev)
         self._vessel_waypoint = torch.zeros(n, v, dtype=torch.long, device=dev)
+        # Computed by _observe and read by the rest of the same step (or the next one) instead of twice:
+        # the current at each boat's position (None: not computed since the state last changed
+        # without an observation), and each boat's clearance to each vessel, with the rows it holds.
+        self._current_here: torch.Tensor | None = None
+        self._observed_vessel_clearance: tuple[torch.Tensor | None, torch.Tensor] | None = None
         self._refresh_endpoints(torch.ones(n, dtype=torch.bool, device=dev))
         self._make_specs()
 
@@ -488,8 +493,14 @@ class USVEnv(EnvBase):
             pad = torch.tensor([0.0, 0.0, cfg.padding_clearance * scale, 0.0], device=self.device)
             obs[:, col:col + 4 * (self.k - k_eff)] = pad.repeat(self.k - k_eff)
             col += 4 * (self.k - k_eff)
+        self._observed_vessel_clearance = None
         if self.k_vessels or cfg.observe_current:
             current = self._current_at(p, map_index)
+            if self._currents is not None:
+                if rows is None:
+                    self._current_here = current
+                elif self._current_here is not None:
+                    self._current_here = self._current_here.index_copy(0, rows, current)
             if self.k_vessels:
                 obs[:, col:col + 7 * self.k_vessels] = self._vessel_block(p, heading, speed, current, map_index, rows)
                 col += 7 * self.k_vessels
@@ -510,6 +521,7 @@ class USVEnv(EnvBase):
         course = self._vessel_heading if rows is None else self._vessel_heading[rows]
         tables = self._vessel_tables if rows is None else self._vessel_tables.select(rows)
         clearance = self._vessel_clearance(p, q, tables, map_index)
+        self._observed_vessel_clearance = (rows, clearance)
         sensed = clearance if math.isinf(cfg.sensor_range) else torch.where(
             clearance <= cfg.sensor_range, clearance, math.inf)
         clear, idx = torch.topk(sensed, k_eff, dim=-1, largest=False, sorted=True)
@@ -534,20 +546,32 @@ class USVEnv(EnvBase):
             block = torch.cat((block, pad.repeat(n, kv - k_eff)), -1)
         return block
 
-    def _traffic_output(self, vessel_collision: torch.Tensor) -> dict[str, torch.Tensor]:
-        """The vessel keys of the output (none without vessels)."""
+    def _current_clearance(self, rows: torch.Tensor | None = None) -> torch.Tensor:
+        """Each boat's clearance ``[n, V]`` to each vessel now (boats ``rows``, an index tensor, or all):
+        what the last observation computed for these rows, else computed."""
+        if self._observed_vessel_clearance is not None:
+            observed_rows, clearance = self._observed_vessel_clearance
+            if observed_rows is rows:
+                return clearance
+        if rows is None:
+            return self._vessel_clearance(self._position, self._vessel_position, self._vessel_tables, self._map_index)
+        return self._vessel_clearance(self._position[rows], self._vessel_position[rows],
+                                      self._vessel_tables.select(rows), self._map_index[rows])
+
+    def _traffic_output(self, vessel_collision: torch.Tensor,
+                        rows: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+        """The vessel keys of the output (none without vessels), of boats ``rows`` (index tensor) or all."""
         if self._vessels is None:
             return {}
-        clearance = self._vessel_clearance(self._position, self._vessel_position, self._vessel_tables, self._map_index)
+        position = self._vessel_position.clone() if rows is None else self._vessel_position[rows]
         return {
-            "vessel_position": self._vessel_position.clone(),
-            "vessel_clearance": clearance.amin(-1).unsqueeze(-1),
+            "vessel_position": position,
+            "vessel_clearance": self._current_clearance(rows).amin(-1).unsqueeze(-1),
             "vessel_collision": vessel_collision.unsqueeze(-1),
         }
 
     def _reset_vessels(self, rows: torch.Tensor) -> None:
         """Vessels of boats ``rows`` (bool mask) back to their map's starts."""
-        self._vessel_tables = self._vessels.select(self._map_index)  # maps may have been redrawn
         position, heading, waypoint = self._vessel_tables.initial_state()
         r = rows.unsqueeze(-1)
         self._vessel_position = torch.where(r.unsqueeze(-1), position, self._vessel_position)
@@ -665,8 +689,12 @@ class USVEnv(EnvBase):
         names = REWARD_TERMS + (COLREG_REWARD_TERMS if self._vessels is not None else ())
         values.update({("reward_terms", name): zero for name in names})
         if self._vessels is not None:
-            traffic = self._traffic_output(torch.zeros(n, dtype=torch.bool, device=self.device))
-            values.update({key: value[idx] for key, value in traffic.items()})
+            if n > 1:  # the reset boats' rows only, as observed above
+                traffic = self._traffic_output(torch.zeros(k, dtype=torch.bool, device=self.device), rows=idx)
+            else:
+                traffic = self._traffic_output(torch.zeros(n, dtype=torch.bool, device=self.device))
+                traffic = {key: value[idx] for key, value in traffic.items()}
+            values.update(traffic)
         return idx, values
 
     def maybe_reset(self, tensordict: TensorDictBase) -> TensorDictBase:
@@ -720,11 +748,16 @@ class USVEnv(EnvBase):
         draw = torch.randint(self.map_pool_limit, (idx.numel(),), generator=self._rng, device=self.device)
         self._map_index[idx] = draw
         self._obstacles.assign_rows(idx, self._pool.index_maps(draw))
+        if self._vessels is not None:
+            self._vessel_tables = self._vessels.select(self._map_index)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         p0 = self._position
         goal = self._goal
-        current = None if self._currents is None else self._currents.velocity(p0, self._map_index)
+        current = None
+        if self._currents is not None:  # the current at p0, as the last observation computed it
+            current = self._current_here if self._current_here is not None else self._currents.velocity(
+                p0, self._map_index)
         boat = None  # the boat at the start of the step: what give_way vessels and the COLREG terms judge
         if self._vessels is not None:
             velocity = self._speed.unsqueeze(-1) * torch.stack((self._heading.cos(), self._heading.sin()), -1)
@@ -778,8 +811,7 @@ class USVEnv(EnvBase):
             zero = torch.zeros_like(dpsi)
             clearance = torch.full_like(dpsi, math.inf)
             if self.reward_cfg.vessel_domain_penalty:
-                clearance = self._vessel_clearance(p1, self._vessel_position, self._vessel_tables,
-                                                   self._map_index).amin(-1)
+                clearance = self._current_clearance().amin(-1)
             colregs = dict(port_turn_giving_way=zero if duty is None else torch.where(duty, dpsi.clamp_min(0.0), 0.0),
                            vessel_clearance=clearance)
         terms = reward_terms(
@@ -855,6 +887,7 @@ class USVEnv(EnvBase):
             self._obstacles = self._pool.index_maps(self._map_index)
         if self._vessels is not None:
             self._vessel_tables = self._vessels.select(self._map_index)
+        self._current_here, self._observed_vessel_clearance = None, None  # the boats moved unobserved
 
     def options(self) -> dict[str, Any]:
         """The options this environment was built with, and its ``direction`` (round-trips through
