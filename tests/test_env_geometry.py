@@ -11,7 +11,7 @@ import torch
 from shapely.geometry import Point
 from shapely.geometry import Polygon as ShapelyPolygon
 
-from usv_torchrl.envs.geometry import ObstacleTensors, point_segment_distance, segment_segment_distance
+from usv_torchrl.envs.geometry import ObstacleTensors, dot2, point_segment_distance, segment_segment_distance
 from usv_torchrl.scenario import Circle, Polygon, Rect, Scenario
 
 F64 = torch.float64
@@ -332,3 +332,13 @@ def test_index_maps_and_assign_rows_round_trip():
 
     with pytest.raises(ValueError):
         ObstacleTensors.from_scenarios([MAP_A], pad_to=(0, 0, 0, 3))
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_dot2_is_the_summed_product_bit_for_bit(dtype):
+    g = torch.Generator().manual_seed(0)
+    a = torch.randn(512, 8, 2, generator=g, dtype=dtype) * torch.logspace(-4, 4, 8, dtype=dtype).view(8, 1)
+    b = torch.randn(512, 1, 2, generator=g, dtype=dtype)  # broadcast, as the VO planner's rate
+    assert torch.equal(dot2(a, b), (a * b).sum(-1))
+    assert torch.equal(dot2(a, a), (a * a).sum(-1))
+    assert dot2(torch.tensor([3.0, 4.0]), torch.tensor([3.0, 4.0])).item() == 25.0

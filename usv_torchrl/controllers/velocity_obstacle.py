@@ -61,6 +61,7 @@ from tensordict.nn import TensorDictModuleBase
 
 from usv_torchrl.controllers.observation import observation_size, vessel_slots
 from usv_torchrl.envs.colregs import Encounter
+from usv_torchrl.envs.geometry import dot2
 from usv_torchrl.envs.kinematics import KinematicLimits
 from usv_torchrl.envs.usv_env import OBSERVATION_FIELDS, OBSTACLE_FIELDS, USVEnv, USVEnvConfig
 
@@ -76,9 +77,9 @@ def disk_time_to_collision(offset: torch.Tensor, relative_velocity: torch.Tensor
     Already inside: 0 if closing in (``offset . relative_velocity < 0``), else inf (moving out is
     what the boat should do, so it does not count as a collision).
     """
-    a = (relative_velocity * relative_velocity).sum(-1)
-    b = (offset * relative_velocity).sum(-1)
-    c = (offset * offset).sum(-1) - radius * radius
+    a = dot2(relative_velocity, relative_velocity)
+    b = dot2(offset, relative_velocity)
+    c = dot2(offset, offset) - radius * radius
     disc = b * b - a * c
     t = (-b - disc.clamp_min(0.0).sqrt()) / a.clamp_min(_EPS)
     hit = (disc >= 0) & (b < 0) & (a > _EPS)
@@ -91,7 +92,7 @@ def plane_time_to_collision(offset: torch.Tensor, distance: torch.Tensor, veloci
     """Time for ``velocity [*B, C, 2]`` to reach the tangent line through the nearest surface point
     ``offset [*B, R, 2]`` (``distance [*B, R]`` away) less ``margin``: ``[*B, C, R]`` (inf: never)."""
     normal = offset / offset.norm(dim=-1, keepdim=True).clamp_min(_EPS)
-    rate = (velocity.unsqueeze(-2) * normal.unsqueeze(-3)).sum(-1)  # [*B, C, R]
+    rate = dot2(velocity.unsqueeze(-2), normal.unsqueeze(-3))  # [*B, C, R]
     gap = (distance - margin).unsqueeze(-2)
     return torch.where(rate > _EPS, (gap / rate.clamp_min(_EPS)).clamp_min(0.0), math.inf)
 

@@ -19,6 +19,7 @@ from typing import Sequence
 
 import torch
 
+from usv_torchrl.envs.geometry import dot2
 from usv_torchrl.scenario import Scenario
 
 
@@ -31,7 +32,7 @@ def rankine_velocity(
     A padding vortex has strength 0 (and any radius > 0): it adds nothing.
     """
     offset = position.unsqueeze(-2) - center  # [..., C, 2]
-    r2 = (offset * offset).sum(-1)
+    r2 = dot2(offset, offset)
     # speed / r, so that the tangential velocity is (speed / r) * (-dy, dx) with no division by r at the centre
     per_r = strength / (2.0 * math.pi) / torch.maximum(r2, radius * radius)
     tangent = torch.stack((-offset[..., 1], offset[..., 0]), dim=-1)

@@ -22,11 +22,19 @@ from usv_torchrl.scenario import Circle, Polygon, Rect, Scenario
 _EPS = 1e-9
 
 
+def dot2(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """``(a * b).sum(-1)`` of 2-vectors (last dim 2, broadcast), bit for bit (two products, one
+    addition, which commutes), in a third of the time: a sum over a last dimension of 2 is a
+    reduction kernel, and on the env's ``[N, V, 2]`` or ``[N, M, E, 2]`` tensors it was among its
+    costliest ops (BENCHMARKS.md, "Environment throughput")."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]
+
+
 def point_segment_distance(p: torch.Tensor, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     """Distance from points ``p`` to segments ``[a, b]`` (broadcast over leading dims, last dim 2)."""
     ab = b - a
     ap = p - a
-    t = ((ap * ab).sum(-1) / (ab * ab).sum(-1).clamp_min(_EPS)).clamp(0.0, 1.0)
+    t = (dot2(ap, ab) / dot2(ab, ab).clamp_min(_EPS)).clamp(0.0, 1.0)
     closest = a + t.unsqueeze(-1) * ab
     return (closest - p).norm(dim=-1)
 
@@ -335,9 +343,9 @@ class ObstacleTensors:
             a, b = self._gather(self.poly_a, i), self._gather(self.poly_b, i)  # [N, K, E, 2]
             pe = p[:, None, None, :]
             ab = b - a
-            t = (((pe - a) * ab).sum(-1) / (ab * ab).sum(-1).clamp_min(_EPS)).clamp(0.0, 1.0)
+            t = (dot2(pe - a, ab) / dot2(ab, ab).clamp_min(_EPS)).clamp(0.0, 1.0)
             to_edge = a + t.unsqueeze(-1) * ab - pe
-            arg = (to_edge * to_edge).sum(-1).argmin(-1)
+            arg = dot2(to_edge, to_edge).argmin(-1)
             off = torch.gather(to_edge, 2, arg[..., None, None].expand(*arg.shape, 1, 2)).squeeze(2)
             offs.append((off[..., 0].t(), off[..., 1].t()))
             kinds.append(idx_t >= mc + mr)
@@ -357,9 +365,9 @@ class ObstacleTensors:
         pp = p[:, None, None, :]  # [N, 1, 1, 2]
         ab = b - a
         ap = pp - a
-        t = ((ap * ab).sum(-1) / (ab * ab).sum(-1).clamp_min(_EPS)).clamp(0.0, 1.0)
+        t = (dot2(ap, ab) / dot2(ab, ab).clamp_min(_EPS)).clamp(0.0, 1.0)
         to_edge = a + t.unsqueeze(-1) * ab - pp  # [N, Mp, E, 2]
-        dist2 = (to_edge * to_edge).sum(-1)
+        dist2 = dot2(to_edge, to_edge)
         d2min = dist2.amin(-1)
         # Crossing number for the inside test (horizontal ray to +x).
         py, px = pp[..., 1], pp[..., 0]

@@ -37,6 +37,7 @@ from typing import Sequence
 import torch
 
 from usv_torchrl.envs.colregs import Encounter, classify_encounter, encounter_angles
+from usv_torchrl.envs.geometry import dot2
 from usv_torchrl.scenario import Scenario
 
 #: A give-way vessel's alteration to starboard from its base course (rule 16: "substantial action").
@@ -211,9 +212,9 @@ def swept_vessel_hits(
     r0 = p0.unsqueeze(-2) - q0
     d = (p1.unsqueeze(-2) - q1) - r0
     # the segment's point nearest the origin, r0 + t d, compared squared (no square root)
-    t = (-(r0 * d).sum(-1) / (d * d).sum(-1).clamp_min(1e-12)).clamp(0.0, 1.0)
+    t = (-dot2(r0, d) / dot2(d, d).clamp_min(1e-12)).clamp(0.0, 1.0)
     nearest = r0 + t.unsqueeze(-1) * d
-    return (nearest * nearest).sum(-1) <= reach * reach
+    return dot2(nearest, nearest) <= reach * reach
 
 
 def closest_approach(relative_position: torch.Tensor, relative_velocity: torch.Tensor):
@@ -225,7 +226,7 @@ def closest_approach(relative_position: torch.Tensor, relative_velocity: torch.T
     no relative motion), and ``CPA = |r + w TCPA|``.
     """
     r, w = relative_position, relative_velocity
-    w2 = (w * w).sum(-1)
-    tcpa = torch.where(w2 > 0, -(r * w).sum(-1) / w2.clamp_min(1e-12), 0.0).clamp_min(0.0)
+    w2 = dot2(w, w)
+    tcpa = torch.where(w2 > 0, -dot2(r, w) / w2.clamp_min(1e-12), 0.0).clamp_min(0.0)
     dcpa = (r + tcpa.unsqueeze(-1) * w).norm(dim=-1)
     return dcpa, tcpa
