@@ -99,9 +99,10 @@ def test_critic_first_then_actor_and_the_checkpoint_rebuilds_the_residual_actor(
 
 
 @pytest.mark.e2e
+@pytest.mark.parametrize("family", ["ddpg", "td3"])
 @pytest.mark.parametrize("penalty", [0.0, 1.0])
-def test_the_size_of_the_correction_is_logged_with_or_without_the_penalty(penalty, tmp_path):
-    cfg = load_config(overrides=["algo.residual.enabled=true", f"algo.residual.penalty={penalty}",
+def test_the_size_of_the_correction_is_logged_and_the_actor_waits_in_both_families(family, penalty, tmp_path):
+    cfg = load_config(overrides=["algo.residual.enabled=true", f"algo.residual.penalty={penalty}", f"algo.family={family}",
                                  "algo.actor_start_updates=100", "env.k_nearest=3", f"run_dir={tmp_path}", *TINY])
     from torchrl.collectors import Collector
 
@@ -113,7 +114,14 @@ def test_the_size_of_the_correction_is_logged_with_or_without_the_penalty(penalt
     assert 0.0 <= algo.update(0.0)["residual_correction"] < 2 * 0.02**2  # starts near zero
     last = algo.actor.net[-1]
     last.weight.data.zero_(), last.bias.data.fill_(20.0)  # tanh(20) = 1 on both action dimensions
-    assert algo.update(0.0)["residual_correction"] == pytest.approx(2.0)  # critic only: the actor stays so
+    before = [p.detach().clone() for p in algo.actor.parameters()]
+    for _ in range(3):  # TD3's second update is an actor turn: it waits for algo.actor_start_updates too
+        assert algo.update(0.0)["residual_correction"] == pytest.approx(2.0)
+    assert all(torch.equal(a, b) for a, b in zip(before, algo.actor.parameters()))
+    # the penalty term by hand: -Q / mean|Q| + penalty * |tanh(20)|^2 summed over the 2 dimensions
+    obs = algo.buffer.sample().get("observation")
+    loss = algo.residual_actor_loss(torch.tensor(-3.0), torch.tensor([2.0, -4.0]), obs)
+    assert float(loss) == pytest.approx(-1.0 + penalty * 2.0)
 
 
 def test_td3_takes_the_residual_actor_too():

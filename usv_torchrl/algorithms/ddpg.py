@@ -200,6 +200,30 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
                 batch.set(("next", PRIOR_KEY), self.actor.prior_actions(batch.get(("next", "observation"))))
             self.buffer.extend(batch.select(*self.buffer_keys).reshape(-1))
 
+    @property
+    def residual_penalty(self) -> float:
+        """``algo.residual.penalty`` where the residual actor is on (0 otherwise)."""
+        residual = self.config.residual
+        return float(residual.penalty) if residual.enabled else 0.0
+
+    def residual_actor_loss(self, loss_actor, pred_value, observation):
+        """``loss_actor / mean|Q| + penalty * mean |correction|^2`` (``algo.residual.penalty``): the
+        TD3+BC form, with the residual actor's prior as the reference. Keeps ``last_penalty``."""
+        q_scale = pred_value.detach().abs().mean().clamp_min(1e-3)
+        penalty = self.actor.correction(observation).pow(2).sum(-1).mean()
+        self.last_penalty = float(penalty.detach())
+        return loss_actor / q_scale + self.residual_penalty * penalty
+
+    def residual_metrics(self, batch) -> dict[str, float]:
+        """``residual_correction`` (train/residual_correction): how far the learned part moves the
+        prior on the sample, mean |tanh(MLP)|^2; from the actor loss where it computed it."""
+        if not self.config.residual.enabled:
+            return {}
+        if self.last_penalty is None:
+            with torch.no_grad():
+                self.last_penalty = float(self.actor.correction(batch.get("observation")).pow(2).sum(-1).mean())
+        return {"residual_correction": self.last_penalty}
+
     def state_dict(self, with_buffer: bool = False) -> dict[str, Any]:
         return {
             "actor": self.actor.state_dict(),
@@ -289,8 +313,7 @@ class DDPGAlgorithm(OffPolicyActorCritic):
     def update(self, progress: float) -> dict[str, float]:
         sample = self.replay_sample(progress)
         actor_loss_fn = None if self.imitation is None else self.imitation.actor_loss
-        residual = self.config.residual
-        if actor_loss_fn is None and residual.enabled and float(residual.penalty) > 0:
+        if actor_loss_fn is None and self.residual_penalty > 0:
             actor_loss_fn = self._residual_actor_loss
         self.updates += 1
         self.last_penalty = None
@@ -300,18 +323,8 @@ class DDPGAlgorithm(OffPolicyActorCritic):
                               forward=self.loss_forward)
         if self.imitation is not None:
             metrics["bc_error"] = self.imitation.last_bc
-        if residual.enabled:
-            # how far the learned part moves the prior (train/residual_correction): whether the RL drives
-            if self.last_penalty is None:
-                with torch.no_grad():
-                    self.last_penalty = float(self.actor.correction(sample.get("observation")).pow(2).sum(-1).mean())
-            metrics["residual_correction"] = self.last_penalty
+        metrics.update(self.residual_metrics(sample))
         return metrics
 
     def _residual_actor_loss(self, loss_td, batch):
-        """``-Q / mean|Q| + penalty * mean |correction|^2`` (``algo.residual.penalty``)."""
-        q_scale = loss_td["pred_value"].detach().abs().mean().clamp_min(1e-3)
-        correction = self.actor.correction(batch.get("observation"))
-        penalty = correction.pow(2).sum(-1).mean()
-        self.last_penalty = float(penalty.detach())
-        return loss_td["loss_actor"] / q_scale + float(self.config.residual.penalty) * penalty
+        return self.residual_actor_loss(loss_td["loss_actor"], loss_td["pred_value"], batch.get("observation"))

@@ -78,29 +78,37 @@ class TD3Algorithm(OffPolicyActorCritic):
             raise ConfigError(f"algo.td3.policy_delay must be >= 1, got {self.policy_delay}")
 
     def update(self, progress: float) -> dict[str, float]:
-        """One critic step; every ``policy_delay``-th call also an actor step and the target update."""
+        """One critic step; every ``policy_delay``-th call also the target update and, after
+        ``algo.actor_start_updates`` updates, an actor step (with ``algo.residual.penalty`` in its loss)."""
         batch = self.replay_sample(progress)
         out = self.loss_forward(batch)
         self.updates += 1
         actor_turn = self.updates % self.policy_delay == 0
+        step_actor = actor_turn and self.updates > int(self.config.actor_start_updates)
+        self.last_penalty = None
+        loss_actor = out["loss_actor"]
+        if self.residual_penalty > 0:
+            loss_actor = self.residual_actor_loss(loss_actor, out["pred_value"], batch.get("observation"))
         self.actor_opt.zero_grad(set_to_none=True)
         self.critic_opt.zero_grad(set_to_none=True)
         # The actor loss reaches the critics only through a detached copy: the sum is two backward passes.
-        (out["loss_qvalue"] + (out["loss_actor"] if actor_turn else 0.0)).backward()
+        (out["loss_qvalue"] + (loss_actor if step_actor else 0.0)).backward()
         max_norm = self.config.max_grad_norm
         if max_norm is not None:
             nn.utils.clip_grad_norm_(optimizer_parameters(self.critic_opt), float(max_norm))
             nn.utils.clip_grad_norm_(optimizer_parameters(self.actor_opt), float(max_norm))
         self.critic_opt.step()
-        if actor_turn:
+        if step_actor:
             self.actor_opt.step()
+        if actor_turn:
             self.target_updater.step()
         td_abs = batch.get(self.loss.tensor_keys.priority).detach().sqrt()
         batch.set(PRIORITY_KEY, td_abs)
         self.buffer.update_tensordict_priority(batch)
         return {
-            "loss_actor": float(out["loss_actor"].detach()),
+            "loss_actor": float(loss_actor.detach()),
             "loss_value": float(out["loss_qvalue"].detach()),
             "td_abs_error": float(td_abs.mean()),
             "q_value": float(out["pred_value"].mean()),
+            **self.residual_metrics(batch),
         }
