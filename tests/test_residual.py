@@ -102,8 +102,9 @@ def test_critic_first_then_actor_and_the_checkpoint_rebuilds_the_residual_actor(
 @pytest.mark.parametrize("family", ["ddpg", "td3"])
 @pytest.mark.parametrize("penalty", [0.0, 1.0])
 def test_the_size_of_the_correction_is_logged_and_the_actor_waits_in_both_families(family, penalty, tmp_path):
-    cfg = load_config(overrides=["algo.residual.enabled=true", f"algo.residual.penalty={penalty}", f"algo.family={family}",
-                                 "algo.actor_start_updates=100", "env.k_nearest=3", f"run_dir={tmp_path}", *TINY])
+    cfg = load_config(overrides=["algo.residual.enabled=true", f"algo.residual.penalty={penalty}",
+                                 f"algo.family={family}", "algo.actor_start_updates=100", "env.k_nearest=3",
+                                 f"run_dir={tmp_path}", *TINY])
     from torchrl.collectors import Collector
 
     from usv_torchrl.algorithms import make_algorithm
