@@ -54,9 +54,10 @@ EOF
 
 # 2. A fresh venv with the wheel and its dependencies: linked from the project's venv (skipping
 #    its editable usv_torchrl and pip; setuptools too, whose version torch pins), or installed.
-DEPS="$ROOT/.venv/lib/python3.11/site-packages"
-SITE="$("$VENV/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')"
-if [ "${FULL:-0}" != 1 ] && [ -d "$DEPS/torch" ]; then
+purelib() { "$1" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])'; }
+DEPS="$( [ -x "$ROOT/.venv/bin/python" ] && purelib "$ROOT/.venv/bin/python" || true)"
+SITE="$(purelib "$VENV/bin/python")"
+if [ "${FULL:-0}" != 1 ] && [ -n "$DEPS" ] && [ -d "$DEPS/torch" ]; then
     step "installing the wheel (--no-deps) into the fresh venv, dependencies linked from $DEPS"
     rm -rf "$SITE"/setuptools "$SITE"/setuptools-* "$SITE"/pkg_resources "$SITE"/_distutils_hack "$SITE"/distutils-precedence.pth
     for entry in "$DEPS"/*; do

@@ -171,6 +171,7 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
                                           alpha=float(p.alpha), beta=float(p.beta), eps=float(p.eps),
                                           device=device)
         self.updates = 0  # gradient updates so far
+        self.last_penalty: float | None = None  # the update's mean |correction|^2 (residual actor), once computed
 
     def collector_policy(self, i: int):
         return self.policy

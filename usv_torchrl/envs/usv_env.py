@@ -546,7 +546,7 @@ class USVEnv(EnvBase):
             block = torch.cat((block, pad.repeat(n, kv - k_eff)), -1)
         return block
 
-    def _current_clearance(self, rows: torch.Tensor | None = None) -> torch.Tensor:
+    def _vessel_clearance_now(self, rows: torch.Tensor | None = None) -> torch.Tensor:
         """Each boat's clearance ``[n, V]`` to each vessel now (boats ``rows``, an index tensor, or all):
         what the last observation computed for these rows, else computed."""
         if self._observed_vessel_clearance is not None:
@@ -566,7 +566,7 @@ class USVEnv(EnvBase):
         position = self._vessel_position.clone() if rows is None else self._vessel_position[rows]
         return {
             "vessel_position": position,
-            "vessel_clearance": self._current_clearance(rows).amin(-1).unsqueeze(-1),
+            "vessel_clearance": self._vessel_clearance_now(rows).amin(-1).unsqueeze(-1),
             "vessel_collision": vessel_collision.unsqueeze(-1),
         }
 
@@ -689,12 +689,9 @@ class USVEnv(EnvBase):
         names = REWARD_TERMS + (COLREG_REWARD_TERMS if self._vessels is not None else ())
         values.update({("reward_terms", name): zero for name in names})
         if self._vessels is not None:
-            if n > 1:  # the reset boats' rows only, as observed above
-                traffic = self._traffic_output(torch.zeros(k, dtype=torch.bool, device=self.device), rows=idx)
-            else:
-                traffic = self._traffic_output(torch.zeros(n, dtype=torch.bool, device=self.device))
-                traffic = {key: value[idx] for key, value in traffic.items()}
-            values.update(traffic)
+            # the reset boats' rows, as observed above (one boat: all rows, which are its row)
+            values.update(self._traffic_output(torch.zeros(k, dtype=torch.bool, device=self.device),
+                                               rows=idx if n > 1 else None))
         return idx, values
 
     def maybe_reset(self, tensordict: TensorDictBase) -> TensorDictBase:
@@ -811,7 +808,7 @@ class USVEnv(EnvBase):
             zero = torch.zeros_like(dpsi)
             clearance = torch.full_like(dpsi, math.inf)
             if self.reward_cfg.vessel_domain_penalty:
-                clearance = self._current_clearance().amin(-1)
+                clearance = self._vessel_clearance_now().amin(-1)
             colregs = dict(port_turn_giving_way=zero if duty is None else torch.where(duty, dpsi.clamp_min(0.0), 0.0),
                            vessel_clearance=clearance)
         terms = reward_terms(
