@@ -97,6 +97,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
                 evaluated = evaluation(algorithm.actor).metrics
                 record_evaluation(run.log, logger, evaluated, counters, pool_limit(envs))
                 parts.keep_if_best(evaluated)
+                algorithm.adapt_to_evaluation(evaluated)  # e.g. less noise where the greedy boat arrives
             if schedule.checkpoint_due(counters):
                 parts.checkpoint()
             bar.update(counters, rows)

@@ -80,13 +80,28 @@ class ScheduledGaussianNoise(AdditiveGaussianModule):
         )
         # int64: the step count of a long run exceeds float32's exact integers.
         self.register_buffer("step_count", torch.zeros((), dtype=torch.int64, device=device))
+        # A factor on the schedule's sigma (``set_gain``; 1: the schedule itself).
+        self.register_buffer("gain", torch.ones((), device=device))
         self._set_sigma()
 
     def sigma_at(self, t: float) -> float:  # pragma: no cover - abstract
         raise NotImplementedError
 
     def _set_sigma(self) -> None:
-        self.sigma.fill_(self.sigma_at(float(self.step_count.item())))
+        self.sigma.fill_(self.sigma_at(float(self.step_count.item())) * float(self.gain))
+
+    @torch.no_grad()
+    def set_gain(self, gain: float) -> None:
+        """Scale the schedule's sigma by ``gain`` from now on (the step count is unchanged)."""
+        if not gain >= 0:
+            raise ValueError(f"set_gain() needs a gain >= 0, got {gain}")
+        self.gain.fill_(float(gain))
+        self._set_sigma()
+
+    def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):
+        # Checkpoints written before the gain existed ran the schedule itself.
+        state_dict.setdefault(prefix + "gain", torch.ones((), device=self.gain.device))
+        super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
 
     @torch.no_grad()
     def step(self, frames: int = 1) -> None:

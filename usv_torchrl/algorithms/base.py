@@ -23,6 +23,7 @@ from torchrl.data import TensorDictPrioritizedReplayBuffer
 from usv_torchrl.agents.exploration import build_exploration_policy, get_noise_module
 from usv_torchrl.algorithms.replay import anneal_beta
 from usv_torchrl.envs.usv_env import USVEnv
+from usv_torchrl.errors import ConfigError
 
 __all__ = ["ActionNoiseMixin", "ActorCriticAlgoConfig", "AlgoConfig", "Algorithm", "NoiseConfig", "PERConfig"]
 
@@ -38,6 +39,10 @@ class NoiseConfig:
     decay_steps: float = 2000.0  # t counts vectorized env steps (one per boat-batch step)
     ou_theta: float = 0.15
     ou_sigma: float = 0.2
+    # A factor on a search direction's sigma while its greedy boat arrived alone at the latest
+    # periodic evaluation (1: off; fixed maps, Gaussian schedules): explore less where the policy
+    # already drives, as much as the schedule says again where it lost the goal.
+    arrived_scale: float = 1.0
 
 
 @dataclass
@@ -189,6 +194,9 @@ class Algorithm(ABC):
         """A scalar for the logs (noise sigma, epsilon)."""
         return float("nan")
 
+    def adapt_to_evaluation(self, metrics: dict[str, Any]) -> None:
+        """Hear a periodic greedy evaluation's metrics (e.g. to scale exploration); default: nothing."""
+
     @abstractmethod
     def update(self, progress: float) -> dict[str, float]:
         """One gradient step; ``progress`` in [0, 1] is the fraction of the run done. Returns metrics."""
@@ -216,22 +224,78 @@ class Algorithm(ABC):
         return {"actor": actor_state}
 
 
+#: The evaluation metric that says whether collector ``i``'s greedy boat arrived alone (collector order).
+ARRIVED_KEYS = ("forward_outcome", "backward_outcome")
+
+
 class ActionNoiseMixin:
     """Exploration by noise added to a deterministic action: ``noise`` is the policy's noise module
-    (``usv_torchrl.agents.exploration``), stepped once per vectorized env step."""
+    (``usv_torchrl.agents.exploration``), stepped once per vectorized env step.
+
+    With ``algo.noise.arrived_scale`` != 1 each search direction has its own noise module on the
+    shared actor (``policies[i]``, ``noises[i]``; the same schedule, drawn from the same generator in
+    the same order), whose sigma :meth:`adapt_to_evaluation` scales by ``arrived_scale`` while that
+    direction's greedy boat arrived at the latest evaluation (a generated-map run: while the held-out
+    suite is solved). Otherwise one module serves both.
+    """
 
     noise: TensorDictModuleBase
+    noises: list[TensorDictModuleBase]
+    policies: list[TensorDictModuleBase]
 
-    def add_noise(self, actor: TensorDictModuleBase, action_spec, noise: NoiseConfig) -> None:
-        """Set ``policy`` (``actor`` plus the configured noise, paper Eq. 12) and ``noise`` (its module)."""
-        self.policy = build_exploration_policy(
-            actor, action_spec, schedule=noise.schedule, scale=noise.scale, floor=noise.floor,
-            decay_steps=noise.decay_steps, ou_theta=noise.ou_theta, ou_sigma=noise.ou_sigma,
-        )
-        self.noise = get_noise_module(self.policy)
+    def add_noise(self, actor: TensorDictModuleBase, action_spec, noise: NoiseConfig,
+                  directions: int = 1) -> None:
+        """Set ``policy`` (``actor`` plus the configured noise, paper Eq. 12) and ``noise`` (its module);
+        ``policies`` / ``noises``: one per search direction when ``noise.arrived_scale`` gates them."""
+        self.arrived_scale = float(noise.arrived_scale)
+        if not self.arrived_scale >= 0:
+            raise ConfigError(f"algo.noise.arrived_scale must be >= 0, got {noise.arrived_scale}")
+        gated = self.arrived_scale != 1.0
+        if gated and noise.schedule == "ou":
+            raise ConfigError("algo.noise.arrived_scale scales a Gaussian sigma: it needs "
+                              "algo.noise.schedule inverse_step or constant, got ou")
+        self.policies = [
+            build_exploration_policy(
+                actor, action_spec, schedule=noise.schedule, scale=noise.scale, floor=noise.floor,
+                decay_steps=noise.decay_steps, ou_theta=noise.ou_theta, ou_sigma=noise.ou_sigma,
+            )
+            for _ in range(max(int(directions), 1) if gated else 1)
+        ]
+        self.policy = self.policies[0]
+        self.noises = [get_noise_module(p) for p in self.policies]
+        self.noise = self.noises[0]
+
+    def direction_policy(self, i: int) -> TensorDictModuleBase:
+        """The exploration policy of collector ``i`` (the shared one unless gated per direction)."""
+        return self.policies[i] if len(self.policies) > 1 else self.policy
 
     def exploration_step(self, env_steps: int) -> None:
-        self.noise.step(int(env_steps))
+        for noise in self.noises:
+            noise.step(int(env_steps))
 
     def exploration_scale(self) -> float:
         return float(self.noise.sigma.reshape(-1)[0])
+
+    def adapt_to_evaluation(self, metrics: dict[str, Any]) -> None:
+        if self.arrived_scale == 1.0:
+            return
+        for key, noise in zip(ARRIVED_KEYS, self.noises):
+            # A generated-map run's evaluation has no boat per direction: its one greedy verdict,
+            # the held-out suite reaching eval.suite_success_target, stands for both.
+            arrived = metrics[key] == "success" if key in metrics else metrics.get("success") is True
+            noise.set_gain(self.arrived_scale if arrived else 1.0)
+
+    def noise_state_dict(self) -> dict[str, Any]:
+        """The checkpoint entries of the noise: ``noise`` (the first module) and, gated, ``noises``."""
+        state = {"noise": self.noise.state_dict()}
+        if len(self.noises) > 1:
+            state["noises"] = [n.state_dict() for n in self.noises]
+        return state
+
+    def load_noise_state_dict(self, state: dict[str, Any]) -> None:
+        saved = state.get("noises") or [state["noise"]]
+        if len(saved) != len(self.noises):
+            raise ConfigError(f"the checkpoint has {len(saved)} exploration noise module(s), this run "
+                              f"{len(self.noises)}: algo.noise.arrived_scale differs from the checkpoint's")
+        for noise, sd in zip(self.noises, saved):
+            noise.load_state_dict(sd)

@@ -273,6 +273,9 @@ class CPERMADDPGAlgorithm(ActionNoiseMixin, Algorithm):
         self.actor = DirectionalActor(self.actors["forward"], self.actors["backward"])
         # One noise module on top of the direction-aware actor: independent N(0, sigma_t^2) per row,
         # one schedule (t counts vectorized steps of the lockstep collectors).
+        if float(config.noise.arrived_scale) != 1.0:
+            raise ConfigError("algo.noise.arrived_scale gates each direction's own noise; CPER-MADDPG "
+                              "has one noise module over both agents: leave it at 1")
         self.add_noise(self.actor, env.action_spec, config.noise)
         p = config.per
         # No default batch size: each update draws batch_size - n_recent prioritized samples (``sample``).

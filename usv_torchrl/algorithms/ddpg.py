@@ -165,7 +165,7 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
             self.buffer_keys = (*self.buffer_keys, STEPS_KEY)
         if self.cache_prior:
             self.buffer_keys = (*self.buffer_keys, PRIOR_KEY, ("next", PRIOR_KEY))
-        self.add_noise(self.actor, env.action_spec, config.noise)
+        self.add_noise(self.actor, env.action_spec, config.noise, directions=len(self.envs))
         p = config.per
         self.buffer = build_replay_buffer(size=int(config.buffer_size), batch_size=int(config.batch_size),
                                           alpha=float(p.alpha), beta=float(p.beta), eps=float(p.eps),
@@ -174,7 +174,7 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
         self.last_penalty: float | None = None  # the update's mean |correction|^2 (residual actor), once computed
 
     def collector_policy(self, i: int):
-        return self.policy
+        return self.direction_policy(i)
 
     def pretrain(self) -> dict[str, float]:
         """``algo.imitation.demo_frames`` demonstrator transitions into the buffer (none: nothing)."""
@@ -231,7 +231,7 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
             "loss": self.loss.state_dict(),
             "actor_opt": self.actor_opt.state_dict(),
             "critic_opt": self.critic_opt.state_dict(),
-            "noise": self.noise.state_dict(),
+            **self.noise_state_dict(),
             "updates": self.updates,
             "buffer": self.buffer.state_dict() if with_buffer else None,
         }
@@ -243,7 +243,7 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
         self.critic_opt.load_state_dict(state["critic_opt"])
         for opt in (self.actor_opt, self.critic_opt):  # the run's algo.optimizer_impl, not the checkpoint's
             set_adam_impl(opt, self.config.optimizer_impl)
-        self.noise.load_state_dict(state["noise"])
+        self.load_noise_state_dict(state)
         self.updates = int(state.get("updates", 0))
         if state.get("buffer") is not None:
             self.buffer.load_state_dict(state["buffer"])
@@ -290,8 +290,8 @@ class DDPGAlgorithm(OffPolicyActorCritic):
 
     def collector_policy(self, i: int):
         if self.imitation is None:
-            return self.policy
-        return self.imitation.collector_policy(i, self.policy)
+            return self.direction_policy(i)
+        return self.imitation.collector_policy(i, self.direction_policy(i))
 
     def pretrain(self) -> dict[str, float]:
         """The demonstrations (the family's :meth:`OffPolicyActorCritic.pretrain`), then with
