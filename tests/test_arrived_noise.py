@@ -67,6 +67,28 @@ def _algorithm(*overrides: str, directions=("forward", "backward")):
     return make_algorithm(cfg, [make_environment(cfg, scenario, direction=d) for d in directions])
 
 
+@pytest.mark.parametrize("preset, factor", [("improved_ddpg", 0.5), ("td3", 0.5), ("improved_ddpg_paper", 0.5),
+                                            ("ddpg", 1.0), ("generalist", 1.0)])
+def test_the_presets_factor(preset, factor):
+    from usv_torchrl.algorithms import algorithm_class
+
+    cfg = load_config(overrides=[f"algo={preset}"])
+    assert algorithm_class(cfg.algo.family).config_class.from_dict(cfg.algo).noise.arrived_scale == factor
+
+
+def test_a_config_saved_before_the_factor_existed_ran_without_it():
+    """A checkpoint's config without ``noise.arrived_scale`` resumes as it ran: ungated."""
+    from omegaconf import OmegaConf
+
+    from usv_torchrl.algorithms.ddpg import DDPGAlgoConfig
+
+    saved = OmegaConf.to_container(load_config(overrides=[]).algo, resolve=True)
+    assert DDPGAlgoConfig.from_dict(saved).noise.arrived_scale == 0.5
+    del saved["noise"]["arrived_scale"]
+    old = DDPGAlgoConfig.from_dict(saved)
+    assert old.noise.arrived_scale == 1.0 and old.noise.decay_steps == 100.0
+
+
 def test_each_direction_has_its_own_noise_following_its_greedy_boat():
     algo = _algorithm("algo.noise.arrived_scale=0.25")
     a, b = algo.noises
@@ -89,7 +111,7 @@ def test_each_direction_has_its_own_noise_following_its_greedy_boat():
 
 
 def test_ungated_noise_is_one_module_and_evaluations_leave_it_alone():
-    algo = _algorithm()
+    algo = _algorithm("algo.noise.arrived_scale=1.0")
     assert len(algo.noises) == 1 and algo.direction_policy(1) is algo.policy
     assert algo.collector_policy(0)[-1] is algo.collector_policy(1)[-1] is algo.noise
     algo.exploration_step(100)
@@ -100,7 +122,7 @@ def test_ungated_noise_is_one_module_and_evaluations_leave_it_alone():
 
 def test_gated_modules_draw_what_the_shared_module_draws():
     """Two modules at gain 1 give the very actions one shared module gives (same generator, same order)."""
-    shared, gated = _algorithm(), _algorithm("algo.noise.arrived_scale=0.5")
+    shared, gated = _algorithm("algo.noise.arrived_scale=1.0"), _algorithm("algo.noise.arrived_scale=0.5")
     gated.actor.load_state_dict(shared.actor.state_dict())
     obs = torch.randn(4, shared.envs[0].observation_dim)
     actions = []
@@ -126,7 +148,7 @@ def test_checkpoint_round_trip_restores_each_gain():
     assert [float(n.gain) for n in again.noises] == [0.5, 1.0]
     assert [n.sigma.item() for n in again.noises] == [n.sigma.item() for n in algo.noises]
     with pytest.raises(ConfigError, match="arrived_scale differs"):
-        _algorithm().load_state_dict(state)
+        _algorithm("algo.noise.arrived_scale=1.0").load_state_dict(state)
 
 
 @pytest.mark.parametrize("overrides, message", [

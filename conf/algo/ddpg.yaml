@@ -22,6 +22,7 @@ algo:
   noise:
     schedule: constant
     scale: 0.2
+    arrived_scale: 1.0  # the original DDPG's noise does not follow the evaluations
   per:
     alpha: 0.0
     beta: 1.0

@@ -27,6 +27,7 @@ noise:
   scale: 0.2
   floor: 0.05
   decay_steps: 4000.0
+  arrived_scale: 1.0  # as the shipped models were trained
 residual:
   enabled: true
   scale: 0.5

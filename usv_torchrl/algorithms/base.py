@@ -101,9 +101,20 @@ class AlgoConfig:
         schema hold every family's blocks), keys of ``ADDED_LATER`` it lacks take their old value,
         other missing keys their defaults, and types are checked."""
         data = algo if isinstance(algo, dict) else OmegaConf.to_container(algo, resolve=True)
-        data = {**cls.ADDED_LATER, **data}
+        data = _with_old_values(cls.ADDED_LATER, data)
         schema = OmegaConf.structured(cls)
         return OmegaConf.to_object(OmegaConf.merge(schema, _schema_keys(schema, data)))
+
+
+def _with_old_values(added_later: dict, data: dict) -> dict:
+    """``data`` with the keys of ``added_later`` it lacks, in nested blocks too (``noise.arrived_scale``)."""
+    out = dict(data)
+    for key, old in added_later.items():
+        if key not in out:
+            out[key] = old
+        elif isinstance(old, dict) and isinstance(out[key], dict):
+            out[key] = _with_old_values(old, out[key])
+    return out
 
 
 def _schema_keys(schema: DictConfig, data: dict) -> dict:

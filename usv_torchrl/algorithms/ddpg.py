@@ -94,7 +94,9 @@ class DDPGAlgoConfig(ActorCriticAlgoConfig):
     # 0.37 after 1000 episodes; 100 brings it to 0.20 by the end of the 16,000-frame budget, which the
     # last-100 training success of both boats needs (200 left the backward boat at 0.84; RESULTS.md
     # "A learner that drives").
-    noise: NoiseConfig = field(default_factory=lambda: NoiseConfig(decay_steps=100.0))
+    # Less noise (x 0.5) for a direction while its greedy boat arrives alone: the training boats of a
+    # solved direction stop failing by noise alone (RESULTS.md "A learner that drives").
+    noise: NoiseConfig = field(default_factory=lambda: NoiseConfig(decay_steps=100.0, arrived_scale=0.5))
     # One update per two frames: as good a learner per frame with demonstrations in the buffer, at
     # half the cost (the run is update-bound: issue 12's ten seeds in five minutes).
     updates_per_frame: float = 0.5
@@ -106,7 +108,8 @@ class DDPGAlgoConfig(ActorCriticAlgoConfig):
     warmup_frames: int = 0
     imitation: ImitationConfig = field(default_factory=lambda: ImitationConfig(demo_frames=4000))
 
-    ADDED_LATER: ClassVar[dict[str, Any]] = {"n_steps": 1, "critic_layer_norm": False}
+    ADDED_LATER: ClassVar[dict[str, Any]] = {"n_steps": 1, "critic_layer_norm": False,
+                                             "noise": {"arrived_scale": 1.0}}
     td3: TD3Config = field(default_factory=TD3Config)
     residual: ResidualConfig = field(default_factory=ResidualConfig)
     # Cost of one gradient update (issue 12, BENCHMARKS.md); the defaults give bitwise TorchRL's own results.
