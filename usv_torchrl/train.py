@@ -6,8 +6,9 @@
     python -m usv_torchrl.train -m seed=0,1,2 algo.tau=0.005,0.009
     python -m usv_torchrl.train resume=outputs/2026-12-14/10-00-00   # continue an interrupted run
 
-Two in-process collectors (boats from the start and from the goal) run one shared exploration
-policy and feed one prioritized replay buffer; DDPGLoss with soft target updates learns from
+Two in-process collectors (boats from the start and from the goal) run the one shared actor, each
+with its own exploration noise (halved while its greedy boat arrives), and feed one prioritized
+replay buffer; DDPGLoss with soft target updates learns from
 it. The last line of stdout is the final evaluation's JSON (as ``usv_torchrl.evaluate`` prints it).
 Files of a run (under its Hydra output directory): see README "Outputs of a run".
 """

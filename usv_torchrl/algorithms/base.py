@@ -40,8 +40,8 @@ class NoiseConfig:
     ou_theta: float = 0.15
     ou_sigma: float = 0.2
     # A factor on a search direction's sigma while its greedy boat arrived alone at the latest
-    # periodic evaluation (1: off; fixed maps, Gaussian schedules): explore less where the policy
-    # already drives, as much as the schedule says again where it lost the goal.
+    # periodic evaluation (1: off; Gaussian schedules; a generated-map run: while its held-out suite
+    # is solved): explore less where the policy already drives, as the schedule says where it lost it.
     arrived_scale: float = 1.0
 
 
