@@ -117,7 +117,7 @@ def test_ungated_noise_is_one_module_and_evaluations_leave_it_alone():
     algo.exploration_step(100)
     before = algo.noise.sigma.item()
     algo.adapt_to_evaluation(SUCCESS)
-    assert algo.noise.sigma.item() == before and "noises" not in algo.state_dict()
+    assert algo.noise.sigma.item() == before and "other_noises" not in algo.state_dict()
 
 
 def test_gated_modules_draw_what_the_shared_module_draws():
@@ -143,6 +143,7 @@ def test_checkpoint_round_trip_restores_each_gain():
     algo.exploration_step(40)
     algo.adapt_to_evaluation(SUCCESS)
     state = algo.state_dict()
+    assert len(state["other_noises"]) == 1  # the first module is the checkpoint's usual "noise"
     again = _algorithm("algo.noise.arrived_scale=0.5")
     again.load_state_dict(state)
     assert [float(n.gain) for n in again.noises] == [0.5, 1.0]

@@ -297,14 +297,15 @@ class ActionNoiseMixin:
             noise.set_gain(self.arrived_scale if arrived else 1.0)
 
     def noise_state_dict(self) -> dict[str, Any]:
-        """The checkpoint entries of the noise: ``noise`` (the first module) and, gated, ``noises``."""
+        """The checkpoint entries of the noise: ``noise`` (the first module, where every checkpoint
+        has it) and, gated per direction, ``other_noises`` (the modules after it)."""
         state = {"noise": self.noise.state_dict()}
         if len(self.noises) > 1:
-            state["noises"] = [n.state_dict() for n in self.noises]
+            state["other_noises"] = [n.state_dict() for n in self.noises[1:]]
         return state
 
     def load_noise_state_dict(self, state: dict[str, Any]) -> None:
-        saved = state.get("noises") or [state["noise"]]
+        saved = [state["noise"], *state.get("other_noises", ())]
         if len(saved) != len(self.noises):
             raise ConfigError(f"the checkpoint has {len(saved)} exploration noise module(s), this run "
                               f"{len(self.noises)}: algo.noise.arrived_scale differs from the checkpoint's")

@@ -48,6 +48,7 @@ from usv_torchrl.scenario import Scenario
 from usv_torchrl.training.map_pool import generator_config, is_generated, map_pool, validation_maps
 
 CONF_DIR = conf_dir()
+#: Search directions, in collector order: boats from the start to the goal, and back.
 DIRECTIONS = ("forward", "backward")
 
 

@@ -27,7 +27,7 @@ from usv_torchrl.errors import ConfigError, RunDirectoryError
 from usv_torchrl.scenario import Scenario
 from usv_torchrl.training.checkpoint import load_checkpoint, read_header, rng_state, save_checkpoint, set_rng_state
 from usv_torchrl.training.episodes import EpisodeTracker
-from usv_torchrl.training.factories import load_map_pool, load_scenario, make_environment
+from usv_torchrl.training.factories import DIRECTIONS, load_map_pool, load_scenario, make_environment
 from usv_torchrl.training.progress import cut_back_scalar_logs
 from usv_torchrl.training.run_log import RunLog
 from usv_torchrl.training.schedule import BestEvaluation, Counters, Schedule
@@ -35,8 +35,6 @@ from usv_torchrl.training.schedule import BestEvaluation, Counters, Schedule
 #: Keys a resumed run takes from its command line (run length and display); the rest of the
 #: config is the interrupted run's own.
 RESUME_OVERRIDABLE = ("episodes", "frames", "progress", "logger", "threads")
-#: Search directions, in collector order: boats from the start to the goal, and back.
-DIRECTIONS = ("forward", "backward")
 
 
 def _overridden(key: str, cfg: DictConfig, saved: DictConfig) -> bool:
