@@ -95,7 +95,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
             run.log.add_episodes(rows)
             log_training(logger, rows, metrics, algorithm.exploration_scale(), step=counters.frames)
             if schedule.evaluation_due(counters):
-                evaluated = evaluation(algorithm.actor).metrics
+                evaluated = evaluation(algorithm.evaluated_actor).metrics
                 record_evaluation(run.log, logger, evaluated, counters, pool_limit(envs))
                 parts.keep_if_best(evaluated)
                 algorithm.adapt_to_evaluation(evaluated)  # e.g. less noise where the greedy boat arrives
@@ -105,7 +105,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
             stop.check()
 
     # Final evaluation, checkpoint, convergence report and figures
-    result = evaluation(algorithm.actor)
+    result = evaluation(algorithm.evaluated_actor)
     if not run.log.evaluated_at(counters.frames):  # a policy already evaluated gets no second row
         record_evaluation(run.log, logger, result.metrics, counters, pool_limit(envs))
         parts.keep_if_best(result.metrics)

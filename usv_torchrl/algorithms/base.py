@@ -1,7 +1,7 @@
 """What the training loop needs from an algorithm, whatever its family.
 
 The loop collects batches with ``collector_policy(i)``, hands them to ``store``, calls ``update``
-the configured number of times, evaluates ``actor`` greedily and checkpoints ``state_dict()``;
+the configured number of times, evaluates ``evaluated_actor`` greedily and checkpoints ``state_dict()``;
 ``evaluate.py`` rebuilds the actor of a checkpoint with ``eval_actor_from_state``. A family (DDPG
 and TD3, DQN, CPER-MADDPG) is one subclass of :class:`Algorithm` with its config schema, a subclass
 of :class:`AlgoConfig`, in the same module. This module holds what the families share: the contract,
@@ -211,6 +211,12 @@ class Algorithm(ABC):
     @abstractmethod
     def update(self, progress: float) -> dict[str, float]:
         """One gradient step; ``progress`` in [0, 1] is the fraction of the run done. Returns metrics."""
+
+    @property
+    def evaluated_actor(self) -> TensorDictModuleBase:
+        """The deterministic policy the greedy evaluations sail and the checkpoints export (default:
+        ``actor``, the one the collectors explore with)."""
+        return self.actor
 
     # -- checkpoints
     @abstractmethod

@@ -13,6 +13,7 @@ This module also holds what the two learners share: the family's schema :class:`
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -40,6 +41,10 @@ __all__ = [
     "DDPGAlgoConfig", "DDPGAlgorithm", "OffPolicyActorCritic", "ResidualConfig", "TD3Config",
     "configured_residual_actor",
 ]
+
+
+#: ``algo.eval_actor``: which actor the greedy evaluations sail (``OffPolicyActorCritic.evaluated_actor``).
+EVAL_ACTORS = ("online", "target")
 
 
 # ------------------------------------------------------------------------------------------ schema
@@ -115,6 +120,10 @@ class DDPGAlgoConfig(ActorCriticAlgoConfig):
     # Cost of one gradient update (issue 12, BENCHMARKS.md); the defaults give bitwise TorchRL's own results.
     optimizer_impl: str = "foreach"  # foreach (bitwise = for_loop) | for_loop | fused (faster, other rounding)
     compile: bool = False  # torch.compile the loss forward (the 2nd update compiles; inductor caches it on disk)
+    # The actor the greedy evaluations sail, the best checkpoint keeps and export writes: online (the
+    # one the collectors explore with) | target (its Polyak average, the target actor of the critic's
+    # targets, which moves tau per update and so swings less between evaluations)
+    eval_actor: str = "online"
 
 
 def configured_residual_actor(config: DDPGAlgoConfig, observation_dim: int, env_options: dict,
@@ -175,9 +184,24 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
                                           device=device)
         self.updates = 0  # gradient updates so far
         self.last_penalty: float | None = None  # the update's mean |correction|^2 (residual actor), once computed
+        if config.eval_actor not in EVAL_ACTORS:
+            raise ConfigError(f"algo.eval_actor: expected one of {list(EVAL_ACTORS)}, got {config.eval_actor!r}")
+        self._target_actor = None  # the evaluated actor of eval_actor=target, built at its first use
 
     def collector_policy(self, i: int):
         return self.direction_policy(i)
+
+    @property
+    def evaluated_actor(self):
+        """``actor``, or with ``algo.eval_actor=target`` a copy of it that holds the loss module's
+        target actor parameters themselves (not copies of them: soft updates and checkpoint loads
+        write those tensors in place, so the copy follows them)."""
+        if self.config.eval_actor == "online":
+            return self.actor
+        if self._target_actor is None:
+            self._target_actor = copy.deepcopy(self.actor)
+            self.loss.target_actor_network_params.to_module(self._target_actor)
+        return self._target_actor
 
     def pretrain(self) -> dict[str, float]:
         """``algo.imitation.demo_frames`` demonstrator transitions into the buffer (none: nothing)."""
@@ -235,6 +259,8 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
             "actor_opt": self.actor_opt.state_dict(),
             "critic_opt": self.critic_opt.state_dict(),
             **self.noise_state_dict(),
+            # what evaluate and export load: the actor the run evaluated, where it is not ``actor``
+            **({} if self.config.eval_actor == "online" else {"evaluated_actor": self.evaluated_actor.state_dict()}),
             "updates": self.updates,
             "buffer": self.buffer.state_dict() if with_buffer else None,
         }
@@ -262,7 +288,11 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
                 observation_dim, Bounded(-1.0, 1.0, shape=(2,)), actor_hidden=tuple(config.actor_hidden),
                 critic_hidden=tuple(config.critic_hidden), activation=config.activation, device=device,
             )
-        actor.load_state_dict(state["algorithm"]["actor"] if "algorithm" in state else state["actor"])
+        if "algorithm" in state:
+            algorithm = state["algorithm"]
+            actor.load_state_dict(algorithm.get("evaluated_actor", algorithm["actor"]))
+        else:  # an exported actor file: its actor is the evaluated one
+            actor.load_state_dict(state["actor"])
         return actor
 
 

@@ -440,7 +440,8 @@ def export_actor(checkpoint: str | os.PathLike, out_path: str | os.PathLike, **i
         "observation_dim": int(state["observation_dim"]),
         "env_options": dict(state["env_options"]),
         "scenario": state.get("scenario"),
-        "actor": {k: v.detach().clone() for k, v in algorithm["actor"].items()},
+        # the actor the run evaluated (algo.eval_actor=target: the target actor's weights)
+        "actor": {k: v.detach().clone() for k, v in algorithm.get("evaluated_actor", algorithm["actor"]).items()},
         "trained": dict(info, counters=dict(state.get("counters", {})), source=str(checkpoint)),
     }
     return save_checkpoint(out_path, exported)
