@@ -17,6 +17,7 @@ algo:
   critic_layer_norm: false
   warmup_frames: 2000  # random warm-up, no demonstrations
   updates_per_frame: 1.0  # one update per step, as DDPG has it
+  eval_actor: online  # its greedy evaluations sail the online actor
   imitation:
     demo_frames: 0
   noise:

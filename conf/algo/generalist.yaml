@@ -23,6 +23,7 @@ actor_start_updates: 2500  # the critic learns the controller's value first
 # TD(0) and a plain critic, as the shipped model was trained (models/generalist.pt)
 n_steps: 1
 critic_layer_norm: false
+eval_actor: online  # as the shipped models were trained and exported
 noise:
   scale: 0.2
   floor: 0.05

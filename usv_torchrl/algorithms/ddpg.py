@@ -113,7 +113,7 @@ class DDPGAlgoConfig(ActorCriticAlgoConfig):
     warmup_frames: int = 0
     imitation: ImitationConfig = field(default_factory=lambda: ImitationConfig(demo_frames=4000))
 
-    ADDED_LATER: ClassVar[dict[str, Any]] = {"n_steps": 1, "critic_layer_norm": False,
+    ADDED_LATER: ClassVar[dict[str, Any]] = {"n_steps": 1, "critic_layer_norm": False, "eval_actor": "online",
                                              "noise": {"arrived_scale": 1.0}}
     td3: TD3Config = field(default_factory=TD3Config)
     residual: ResidualConfig = field(default_factory=ResidualConfig)
@@ -122,8 +122,10 @@ class DDPGAlgoConfig(ActorCriticAlgoConfig):
     compile: bool = False  # torch.compile the loss forward (the 2nd update compiles; inductor caches it on disk)
     # The actor the greedy evaluations sail, the best checkpoint keeps and export writes: online (the
     # one the collectors explore with) | target (its Polyak average, the target actor of the critic's
-    # targets, which moves tau per update and so swings less between evaluations)
-    eval_actor: str = "online"
+    # targets, which moves tau per update and so swings less between evaluations: over 20 seeds the
+    # worst training window after the solved point held in both directions on 19 against 17, and no
+    # seed solved later than episode 352 against 452; RESULTS.md "A learner that drives")
+    eval_actor: str = "target"
 
 
 def configured_residual_actor(config: DDPGAlgoConfig, observation_dim: int, env_options: dict,
