@@ -1,8 +1,9 @@
-"""``algo.eval_actor``: the greedy evaluations sail the online actor (default) or its Polyak average.
+"""``algo.eval_actor``: the greedy evaluations sail the online actor or its Polyak average (target).
 
-With ``target`` the evaluated actor holds the loss module's target actor tensors themselves, so it
-follows every soft update and a checkpoint load; checkpoints carry it as ``evaluated_actor``, and
-``evaluate`` and ``export`` read that one. The default is the online actor itself.
+With ``target`` (the DDPG-family default) the evaluated actor holds the loss module's target actor
+tensors themselves, so it follows every soft update and a checkpoint load; checkpoints carry it as
+``evaluated_actor``, and ``evaluate`` and ``export`` read that one. With ``online`` (``ddpg``, the
+generalists, and every config saved before the key existed) it is the online actor itself.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ def _outputs(actor, observation) -> torch.Tensor:
 
 @pytest.mark.parametrize("family", ["ddpg", "td3"])
 def test_the_target_actor_is_evaluated_and_follows_the_soft_updates(family):
-    algorithm = _algorithm(f"algo.family={family}", "algo.eval_actor=target", "algo.tau=0.5")
+    algorithm = _algorithm(f"algo.family={family}", "algo.tau=0.5")  # eval_actor: target, the default
     evaluated = algorithm.evaluated_actor
     assert evaluated is not algorithm.actor and algorithm.evaluated_actor is evaluated  # built once
     sample = algorithm.buffer.sample().select("observation")
@@ -61,10 +62,30 @@ def test_the_target_actor_is_evaluated_and_follows_the_soft_updates(family):
     assert algorithm.direction_policy(0)[0] is algorithm.actor
 
 
-def test_the_default_evaluates_the_online_actor_and_checkpoints_as_before():
-    algorithm = _algorithm()
-    assert algorithm.config.eval_actor == "online" and algorithm.evaluated_actor is algorithm.actor
+def test_online_evaluates_the_online_actor_and_checkpoints_as_before():
+    algorithm = _algorithm("algo.eval_actor=online")
+    assert algorithm.evaluated_actor is algorithm.actor
     assert "evaluated_actor" not in algorithm.state_dict()
+
+
+@pytest.mark.parametrize("preset, evaluated", [("improved_ddpg", "target"), ("td3", "target"),
+                                               ("improved_ddpg_paper", "target"), ("ddpg", "online"),
+                                               ("generalist", "online")])
+def test_the_presets_evaluated_actor(preset, evaluated):
+    from usv_torchrl.algorithms import algorithm_class
+
+    cfg = load_config(overrides=[f"algo={preset}"])
+    assert algorithm_class(cfg.algo.family).config_class.from_dict(cfg.algo).eval_actor == evaluated
+
+
+def test_a_config_saved_before_the_option_existed_evaluates_the_online_actor():
+    from omegaconf import OmegaConf
+
+    from usv_torchrl.algorithms.ddpg import DDPGAlgoConfig
+
+    saved = OmegaConf.to_container(load_config(overrides=["algo=improved_ddpg"]).algo, resolve=True)
+    assert saved.pop("eval_actor") == "target"
+    assert DDPGAlgoConfig.from_dict(saved).eval_actor == "online"
 
 
 def test_a_resumed_algorithm_evaluates_the_checkpoints_target_actor():

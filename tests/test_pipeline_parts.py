@@ -243,24 +243,25 @@ def test_greedy_straight_line_hits_the_paper_map_obstacles():
 
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
-    """One tiny training run on open water, with the trained actor object captured."""
+    """One tiny training run on open water, with the actor its evaluations sailed captured (the
+    target actor: ``algo.eval_actor``'s default)."""
     run_dir = tmp_path_factory.mktemp("parts_run")
     captured = {}
-    import usv_torchrl.algorithms.ddpg as ddpg_mod
-
-    real = ddpg_mod.build_ddpg_agent
+    real = train_mod.make_algorithm
 
     def spy(*args, **kwargs):
-        captured["actor"], captured["critic"] = real(*args, **kwargs)
-        return captured["actor"], captured["critic"]
+        captured["algorithm"] = real(*args, **kwargs)
+        return captured["algorithm"]
 
     mp = pytest.MonkeyPatch()
-    mp.setattr(ddpg_mod, "build_ddpg_agent", spy)
+    mp.setattr(train_mod, "make_algorithm", spy)
     try:
         final = train_mod.train(_tiny_cfg("scenario=open_20x20", f"run_dir={run_dir}"))
     finally:
         mp.undo()
-    return run_dir, final, captured["actor"]
+    algorithm = captured["algorithm"]
+    assert algorithm.evaluated_actor is not algorithm.actor
+    return run_dir, final, algorithm.evaluated_actor
 
 
 @pytest.mark.e2e

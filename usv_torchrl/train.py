@@ -8,8 +8,9 @@
 
 Two in-process collectors (boats from the start and from the goal) run the one shared actor, each
 with its own exploration noise (halved while its greedy boat arrives), and feed one prioritized
-replay buffer; DDPGLoss with soft target updates learns from
-it. The last line of stdout is the final evaluation's JSON (as ``usv_torchrl.evaluate`` prints it).
+replay buffer; DDPGLoss with soft target updates learns from it, and the greedy evaluations sail
+its target (Polyak-averaged) actor. The last line of stdout is the final evaluation's JSON (as
+``usv_torchrl.evaluate`` prints it).
 Files of a run (under its Hydra output directory): see README "Outputs of a run".
 """
 
