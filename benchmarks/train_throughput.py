@@ -26,7 +26,7 @@ adds the time of each part of our update step and ``torch.profiler``'s top opera
 DDPG (for ``ddpg``) or TD3 (for ``td3``, same policy delay and target smoothing): every variant and
 the SB3 model are timed in turn, ``--rounds`` times ``--updates / --rounds`` updates, so that a
 load change on a shared machine reaches all of them; each row is the median round. The first row
-is the update as it was before issue 12 (for-loop Adam, TorchRL's ``SoftUpdate``). A compiled
+is the update as it was before issue 12 (for-loop Adam, TorchRL's ``SoftUpdate`` and ``DDPGLoss``). A compiled
 variant also reports the seconds of its compiling update in this process. ``--compile-time``
 measures the cold (empty inductor cache) and warm (the same cache again) seconds of the compiling
 update, each in a fresh process. ``--compile-overheads`` times two costs behind them: inductor's
@@ -213,20 +213,35 @@ def adam_variants(steps: int = 300) -> list[tuple[str, bool, float]]:
 
 #: What ``--options`` times: (label, overrides of the DDPG-family learner, rebuilt as before issue 12).
 OPTION_VARIANTS: tuple[tuple[str, tuple[str, ...], bool], ...] = (
-    ("before issue 12 (for-loop Adam, TorchRL SoftUpdate)", ("algo.optimizer_impl=for_loop",), True),
-    ("default (foreach Adam, foreach SoftUpdate)", (), False),
+    ("before issue 12 (for-loop Adam, TorchRL SoftUpdate, TorchRL DDPGLoss)", ("algo.optimizer_impl=for_loop",), True),
+    ("default (foreach Adam, foreach SoftUpdate, bound DDPGLoss)", (), False),
     ("algo.optimizer_impl=fused", ("algo.optimizer_impl=fused",), False),
     ("algo.compile=true", ("algo.compile=true",), False),
 )
 #: Which variants give bitwise the default's parameters (tests/test_update_speed_options.py checks it).
-BITWISE = {"before issue 12 (for-loop Adam, TorchRL SoftUpdate)", "default (foreach Adam, foreach SoftUpdate)"}
+BITWISE = {"before issue 12 (for-loop Adam, TorchRL SoftUpdate, TorchRL DDPGLoss)",
+           "default (foreach Adam, foreach SoftUpdate, bound DDPGLoss)"}
+
+
+def _stock_loss(algorithm) -> None:
+    """Give a DDPG-family ``algorithm`` TorchRL's own ``DDPGLoss`` (its parameter swaps on every call)
+    in place of :class:`~usv_torchrl.algorithms.loss.BoundDDPGLoss`, on the same actor and critic
+    (the optimizers step the same parameters), with a target updater of its own."""
+    from usv_torchrl.algorithms.loss import build_loss_module, build_target_updater
+
+    loss = build_loss_module(algorithm.actor, algorithm.critic, gamma=float(algorithm.config.gamma), bound=False)
+    loss.load_state_dict(algorithm.loss.state_dict())
+    algorithm.loss = algorithm.loss_forward = loss
+    algorithm.target_updater = build_target_updater(loss, tau=float(algorithm.config.tau))
 
 
 def _as_before_issue_12(algorithm) -> None:
-    """Put TorchRL's own ``SoftUpdate`` back (its per-tensor loop); with ``optimizer_impl=for_loop`` the
-    update is then the one of before issue 12."""
+    """Put TorchRL's own ``SoftUpdate`` (its per-tensor loop) and, for DDPG, ``DDPGLoss`` back; with
+    ``optimizer_impl=for_loop`` the update is then the one of before issue 12."""
     from torchrl.objectives import SoftUpdate
 
+    if algorithm.config.family == "ddpg":
+        _stock_loss(algorithm)
     algorithm.target_updater = SoftUpdate(algorithm.loss, tau=float(algorithm.config.tau))
 
 
@@ -368,6 +383,7 @@ def stacked_rows(sizes: list[int], calls: int) -> tuple[list[tuple[int, float, b
     for seed in range(max(sizes)):
         torch.manual_seed(seed)
         algorithm = _our_algorithm(fill=4 * BATCH)
+        _stock_loss(algorithm)  # the vmapped call swaps the loss's own parameters in: TorchRL's DDPGLoss reads them
         learners.append(algorithm.loss)
         batches.append(algorithm.replay_sample(0.5).select("observation", "action", "priority_weight", "next",
                                                            "steps_to_next_obs", strict=False))

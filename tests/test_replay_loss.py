@@ -6,9 +6,16 @@ import pytest
 import torch
 from tensordict import TensorDict
 from torchrl.data import Bounded
+from torchrl.objectives import DDPGLoss
 
 from usv_torchrl.agents import build_ddpg_agent
-from usv_torchrl.algorithms.loss import build_loss_module, build_optimizers, build_target_updater, update_step
+from usv_torchrl.algorithms.loss import (
+    BoundDDPGLoss,
+    build_loss_module,
+    build_optimizers,
+    build_target_updater,
+    update_step,
+)
 from usv_torchrl.algorithms.replay import PRIORITY_KEY, anneal_beta, build_replay_buffer
 
 OBS_DIM = 4
@@ -262,3 +269,69 @@ def test_the_factories_docstring_example_runs():
 
     result = doctest.testmod(factories, optionflags=doctest.ELLIPSIS)
     assert result.attempted >= 10 and result.failed == 0
+
+
+# ------------------------------------------------------------------- the bound loss
+
+
+def _losses_and_grads(loss, actor, critic, batch):
+    for p in (*actor.parameters(), *critic.parameters()):
+        p.grad = None
+    batch = batch.clone()
+    out = loss(batch)
+    (out["loss_actor"] + out["loss_value"]).backward()
+    grads = [p.grad.clone() for p in (*actor.parameters(), *critic.parameters())]
+    return out.detach(), batch.get("td_error"), grads
+
+
+def _assert_same_call(bound, stock, actor, critic, batch):
+    out_b, td_b, g_b = _losses_and_grads(bound, actor, critic, batch)
+    out_s, td_s, g_s = _losses_and_grads(stock, actor, critic, batch)
+    assert sorted(out_b.keys()) == sorted(out_s.keys())
+    for key in out_s.keys():
+        assert torch.equal(out_b[key], out_s[key]), key
+    assert torch.equal(td_b, td_s)
+    assert len(g_b) == len(g_s) == len(list(actor.parameters())) + len(list(critic.parameters()))
+    for a, b in zip(g_b, g_s):
+        assert torch.equal(a, b)
+
+
+def test_bound_loss_is_bitwise_torchrls_ddpg_loss_through_updates_and_loads():
+    actor, critic, bound, updater, actor_opt, critic_opt = _setup()
+    assert isinstance(bound, BoundDDPGLoss)
+    stock = build_loss_module(actor, critic, gamma=GAMMA, bound=False)
+    assert type(stock) is DDPGLoss
+    assert list(bound.state_dict()) == list(stock.state_dict())  # checkpoints keep their keys
+    data = _data(64, seed=3)
+    data["priority_weight"] = torch.rand(64, generator=torch.Generator().manual_seed(4)) + 0.5
+    for step in range(4):  # online weights move (Adam), targets move (soft update): the copies follow
+        stock.load_state_dict(bound.state_dict())
+        _assert_same_call(bound, stock, actor, critic, data[16 * step:16 * step + 16])
+        update_step(bound, actor_opt, critic_opt, updater, data[16 * step:16 * step + 16])
+    target_before = bound(data.clone())["target_value"]
+    # a checkpoint load writes the target tensors in place: the bound target copy reads the new ones
+    state = bound.state_dict()
+    for key in state:
+        if key.startswith("target_"):
+            state[key] = state[key] + 0.25
+    bound.load_state_dict(state)
+    stock.load_state_dict(state)
+    assert not torch.equal(bound(data.clone())["target_value"], target_before)
+    _assert_same_call(bound, stock, actor, critic, data)
+
+
+def test_bound_loss_puts_no_gradient_on_its_copies_and_rebinds_after_to():
+    actor, critic, bound, *_ = _setup()
+    data = _data(32)
+    out = bound(data)
+    (out["loss_actor"] + out["loss_value"]).backward()
+    copies = (bound._detached_critic, bound._target_actor_critic)
+    assert all(p.grad is None and not p.requires_grad for c in copies for p in c.parameters())
+    assert all(p.grad is not None for p in critic.parameters())  # the value loss's gradient
+    assert not any(n.startswith(("_detached", "_target_actor_critic")) for n, _ in bound.named_modules())
+    old = bound._target_actor_critic
+    bound.to(torch.float64).to(torch.float32)  # _apply replaces the tensors: the copies are rebuilt on them
+    assert bound._target_actor_critic is not old
+    target = dict(bound._target_actor_critic.named_parameters())
+    for key, value in bound.target_value_network_params.flatten_keys(".").items():
+        assert target[f"module.1.{key}"].data_ptr() == value.data_ptr()

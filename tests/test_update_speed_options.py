@@ -16,12 +16,13 @@ import pytest
 import torch
 from tensordict import TensorDict
 from torchrl.data import Bounded
-from torchrl.objectives import SoftUpdate
+from torchrl.objectives import DDPGLoss, SoftUpdate
 
 from usv_torchrl.agents import build_ddpg_agent
 from usv_torchrl.algorithms import make_algorithm
 from usv_torchrl.algorithms.ddpg import DDPGAlgoConfig
 from usv_torchrl.algorithms.loss import (
+    BoundDDPGLoss,
     ForeachSoftUpdate,
     build_loss_forward,
     build_loss_module,
@@ -65,8 +66,15 @@ def _updates(algo, n: int, seed: int = 1) -> list[dict[str, float]]:
 
 def _as_torchrl_plain(algo) -> None:
     """The learner's update made of TorchRL's and torch's plain parts, as before issue 12: the loss
-    module itself, default (for-loop on CPU) Adam and TorchRL's ``SoftUpdate``."""
+    module itself (for DDPG TorchRL's ``DDPGLoss``, not the bound one), default (for-loop on CPU)
+    Adam and TorchRL's ``SoftUpdate``."""
     assert algo.loss_forward is algo.loss
+    if algo.config.family == "ddpg":
+        assert isinstance(algo.loss, BoundDDPGLoss)
+        loss = build_loss_module(algo.actor, algo.critic, gamma=float(algo.config.gamma), bound=False)
+        assert type(loss) is DDPGLoss
+        loss.load_state_dict(algo.loss.state_dict())
+        algo.loss = algo.loss_forward = loss
     for name in ("actor_opt", "critic_opt"):
         old = getattr(algo, name)
         group = old.param_groups[0]

@@ -26,6 +26,7 @@ the functions below rely on:
 
 from __future__ import annotations
 
+import copy
 import time
 
 import torch
@@ -33,13 +34,15 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torch import nn
 from torchrl.data import TensorDictPrioritizedReplayBuffer
+from torchrl.envs.utils import step_mdp
 from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators
+from torchrl.objectives.utils import distance_loss
 
 from usv_torchrl.algorithms.replay import PRIORITY_KEY
 from usv_torchrl.errors import ConfigError
 
 __all__ = [
-    "ADAM_IMPLS", "ForeachSoftUpdate", "build_adam", "build_loss_forward", "build_loss_module",
+    "ADAM_IMPLS", "BoundDDPGLoss", "ForeachSoftUpdate", "build_adam", "build_loss_forward", "build_loss_module",
     "build_optimizers", "build_target_updater", "optimizer_parameters", "set_adam_impl", "trainable_parameters",
     "update_step",
 ]
@@ -59,8 +62,12 @@ def build_loss_module(
     critic: TensorDictModuleBase,
     gamma: float,
     loss_function: str = "l2",
+    bound: bool = True,
 ) -> DDPGLoss:
-    """DDPG loss with target actor and critic, TD(0) target ``r + gamma (1 - terminated) Q'(s', pi'(s'))``.
+    """DDPG loss with target actor and critic, TD(0) target ``r + gamma (1 - terminated) Q'(s', pi'(s'))``:
+    :class:`BoundDDPGLoss` (TorchRL's ``DDPGLoss``, bitwise, without its per-call parameter swaps),
+    or with ``bound=False`` TorchRL's ``DDPGLoss`` itself (what the benchmarks compare against, and
+    what a caller that swaps the loss's parameters itself, e.g. under ``torch.vmap``, needs).
 
     The loss module holds the online parameters by reference (training it
     trains ``actor`` and ``critic``) and its own target copies
@@ -71,7 +78,7 @@ def build_loss_module(
         raise ConfigError(f"algo.loss_function: expected 'l2', 'l1' or 'smooth_l1', got {loss_function!r}")
     if not 0.0 <= gamma <= 1.0:
         raise ConfigError(f"algo.gamma must be in [0, 1], got {gamma}")
-    loss = DDPGLoss(
+    loss = (BoundDDPGLoss if bound else DDPGLoss)(
         actor,
         critic,
         loss_function=loss_function,
@@ -83,6 +90,82 @@ def build_loss_module(
     # gamma is not a DDPGLoss constructor argument anymore (raises TypeError).
     loss.make_value_estimator(ValueEstimators.TD0, gamma=float(gamma))
     return loss
+
+
+class BoundDDPGLoss(DDPGLoss):
+    """TorchRL's ``DDPGLoss`` with its four parameter swaps per call replaced by modules bound once.
+
+    ``DDPGLoss`` runs each network under ``params.to_module(network)``: the online actor and critic
+    with their own parameters, the critic with detached parameters (the actor loss), the
+    actor-critic with the target parameters (the TD(0) target). Each swap walks every leaf in
+    and out (~0.25 ms, ~1 ms of a ~6 ms update on the 2-core VM). Here the online networks run as
+    they are (they hold ``actor_network_params`` / ``value_network_params`` themselves), and
+    a copy of the critic and of the actor-critic hold the detached and the target tensors (views
+    of the same storage, not copies: optimizer steps, soft updates and ``load_state_dict`` write
+    them in place, so the copies follow). Same operations on the same tensors: losses, gradients
+    and ``td_error`` equal ``DDPGLoss``'s bit for bit (``tests/test_replay_loss.py``).
+
+    The copies are kept outside ``nn.Module``'s registry (no new ``state_dict`` keys, checkpoints
+    unchanged) and bound again after ``.to()`` / ``_apply``, which may replace tensors."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._bind()
+
+    def _bind(self) -> None:
+        critic = copy.deepcopy(self.value_network)
+        self._cached_detached_value_params.to_module(critic)
+        target = copy.deepcopy(self.actor_critic)
+        self._cached_target_params.to_module(target)
+        online = {id(p) for p in self.parameters()}
+        for module in (critic, target):
+            for p in module.parameters():  # Parameter wrappers of the bound tensors: no gradient is wanted
+                if id(p) in online:
+                    raise RuntimeError("a bound copy holds an online parameter of the loss module")
+                p.requires_grad_(False)
+        self.__dict__["_detached_critic"] = critic
+        self.__dict__["_target_actor_critic"] = target
+
+    def _apply(self, *args, **kwargs):
+        out = super()._apply(*args, **kwargs)
+        if "_target_actor_critic" in self.__dict__:
+            self._bind()
+        return out
+
+    def loss_actor(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict]:
+        # DDPGLoss.loss_actor, with the bound networks
+        weights = self._maybe_get_priority_weight(tensordict)
+        td_copy = tensordict.select(*self.actor_in_keys, *self.value_exclusive_keys, strict=False).detach()
+        td_copy = self._detached_critic(self.actor_network(td_copy))
+        loss_actor = -td_copy.get(self.tensor_keys.state_action_value).squeeze(-1)
+        return self._reduce_loss(loss_actor, tensordict=tensordict, weights=weights), {}
+
+    def loss_value(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict]:
+        # DDPGLoss.loss_value, with the bound networks; TorchRL's TD(0) estimator given the next value
+        weights = self._maybe_get_priority_weight(tensordict)
+        td_copy = tensordict.select(*self.value_network.in_keys, strict=False).detach()
+        self.value_network(td_copy)
+        pred_val = td_copy.get(self.tensor_keys.state_action_value).squeeze(-1)
+
+        step_td = step_mdp(tensordict, keep_other=False)
+        self._target_actor_critic(step_td)
+        next_value = step_td.get(self.value_estimator.tensor_keys.value)
+        target_value = self.value_estimator.value_estimate(tensordict, next_value=next_value).squeeze(-1)
+
+        loss_value = distance_loss(pred_val, target_value, loss_function=self.loss_function)
+        td_error = (pred_val - target_value).pow(2).detach()
+        if tensordict.device is not None:
+            td_error = td_error.to(tensordict.device)
+        tensordict.set(self.tensor_keys.priority, td_error, inplace=True)
+        with torch.no_grad():
+            metadata = {
+                "td_error": td_error,
+                "pred_value": pred_val,
+                "target_value": target_value,
+                "target_value_max": target_value.max(),
+                "pred_value_max": pred_val.max(),
+            }
+        return self._reduce_loss(loss_value, tensordict=tensordict, weights=weights), metadata
 
 
 class ForeachSoftUpdate(SoftUpdate):
