@@ -181,6 +181,56 @@ def test_chart_depth_areas_shallower_than_min_depth_are_obstacles(tmp_path):
         charts.file_land(_geojson(tmp_path / "coast.geojson", [_box(*ISLAND)]), min_depth=5.0)
 
 
+def _ring(lon0, lat0, lon1, lat1):
+    return [(lon0, lat0), (lon1, lat0), (lon1, lat1), (lon0, lat1), (lon0, lat0)]
+
+
+def _s57_chart(path):
+    """A real S-57 file (GDAL's S-57 writer, ``tests/s57_writer.py``): the island as LNDARE, a shoal
+    (1.5 m) and deep water (12 m) as DEPARE."""
+    from s57_writer import write_chart
+
+    return write_chart(path, [("LNDARE", _ring(*ISLAND), {}),
+                              ("DEPARE", _ring(0.001, 0.001, 0.002, 0.002), {"DRVAL1": 1.5, "DRVAL2": 5.0}),
+                              ("DEPARE", _ring(0.008, 0.001, 0.009, 0.002), {"DRVAL1": 12.0, "DRVAL2": 20.0})])
+
+
+def test_a_real_s57_chart_gives_its_land_and_shallow_depth_areas(tmp_path):
+    charts = _charts("geopandas", "pyogrio")
+    import pyogrio
+    path = _s57_chart(tmp_path / "US5TEST1.000")
+    layers = {str(name) for name, _ in pyogrio.list_layers(path)}
+    assert {"LNDARE", "DEPARE"} <= layers and pyogrio.read_info(path, layer="LNDARE")["driver"] == "S57"
+    (island,), data = charts.file_land(path)
+    assert data == "US5TEST1.000 (layer LNDARE)"
+    # S-57 stores degrees as integers of 1e-7 (COMF): the corners come back within that
+    assert np.allclose(island.bounds, ISLAND, atol=1e-7, rtol=0) and island.area == pytest.approx(4e-6, rel=1e-4)
+    land, data = charts.file_land(path, min_depth=5.0)
+    assert data == "US5TEST1.000 (layer LNDARE + DEPARE shallower than 5 m)"
+    assert sorted(np.round(g.bounds, 6).tolist() for g in land) == [[0.001, 0.001, 0.002, 0.002], list(ISLAND)]
+    assert len(charts.file_land(path, min_depth=20.0)[0]) == 3  # the 12 m area too
+
+
+def test_from_chart_on_a_real_s57_chart_with_min_depth(tmp_path):
+    charts = _charts("geopandas", "pyogrio")
+    from usv_torchrl.scenario.__main__ import main
+
+    src = _s57_chart(tmp_path / "US5TEST1.000")
+    out = tmp_path / "chart.yaml"
+    assert main(["from-chart", "--bbox", *map(str, BBOX), "--start", "0.002,0.008", "--goal", "0.008,0.008",
+                 "--source", str(src), "--min-depth", "5", "--licence", "test data, CC0", "-o", str(out)]) == 0
+    s = Scenario.from_yaml(out)
+    frame = charts.LocalFrame(BBOX)
+    assert len(s.obstacles) == 2
+    for obstacle, box in zip(sorted(s.obstacles, key=lambda o: min(v[0] for v in o.vertices)),
+                             [(0.001, 0.001, 0.002, 0.002), ISLAND]):
+        x, y = frame.to_metres([box[0], box[2]], [box[1], box[3]])
+        xs, ys = zip(*obstacle.vertices)
+        assert np.allclose([min(xs), max(xs), min(ys), max(ys)], [x[0], x[1], y[0], y[1]], atol=0.02, rtol=0)
+    assert s.map_source.data == "US5TEST1.000 (layer LNDARE + DEPARE shallower than 5 m)"
+    assert "--source US5TEST1.000 --min-depth 5" in out.read_text().splitlines()[0]
+
+
 def test_a_projected_file_is_read_in_its_crs(tmp_path):
     charts = _charts("geopandas", "pyogrio")
     import geopandas
