@@ -105,6 +105,20 @@ def test_the_default_update_is_bitwise_torchrls_plain_update(family, extra):
     _assert_equal(_state(algo), _state(reference))
 
 
+@pytest.mark.parametrize("extra", [("algo.residual.enabled=true",),
+                                   ("algo.residual.enabled=true", "algo.residual.penalty=0.1"),
+                                   ("algo.residual.enabled=true", "algo.residual.cache_prior=true")])
+def test_the_residual_actors_update_is_bitwise_torchrls_plain_update(extra):
+    """The bound loss's copy of the actor-critic holds a copy of the residual actor's prior: that
+    copy must compute what TorchRL's loss computes with the prior itself."""
+    reference = _algorithm("ddpg", *extra)
+    _as_torchrl_plain(reference)
+    ref_metrics = _updates(reference, 4)
+    algo = _algorithm("ddpg", *extra)
+    assert _updates(algo, 4) == ref_metrics
+    _assert_equal(_state(algo), _state(reference))
+
+
 def _data(n: int, obs_dim: int = 6) -> TensorDict:
     g = torch.Generator().manual_seed(0)
     terminated = torch.rand(n, 1, generator=g) < 0.2
