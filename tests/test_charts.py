@@ -231,6 +231,42 @@ def test_from_chart_on_a_real_s57_chart_with_min_depth(tmp_path):
     assert "--source US5TEST1.000 --min-depth 5" in out.read_text().splitlines()[0]
 
 
+def test_an_offshore_s57_cell_without_land_gives_its_shallow_areas_or_a_one_line_error(tmp_path):
+    charts = _charts("geopandas", "pyogrio")
+    import pyogrio
+    from s57_writer import write_chart
+
+    # GDAL makes a layer per object class present: this cell has DSID (no geometry) and DEPARE only
+    path = write_chart(tmp_path / "US3SEA01.000", [
+        ("DEPARE", _ring(0.001, 0.001, 0.002, 0.002), {"DRVAL1": 1.5}),
+        ("DEPARE", _ring(0.008, 0.001, 0.009, 0.002), {"DRVAL1": 30.0})])
+    assert {str(n) for n, _ in pyogrio.list_layers(path)} == {"DSID", "DEPARE"}
+    with pytest.raises(charts.ChartError) as info:
+        charts.file_land(path)
+    assert str(info.value) == (f"--source {path}: holds no land features (no polygon in layer LNDARE; "
+                               "--min-depth D adds its DEPARE areas shallower than D m)")
+    (shoal,), data = charts.file_land(path, min_depth=5.0)
+    assert np.allclose(shoal.bounds, (0.001, 0.001, 0.002, 0.002), atol=1e-7, rtol=0)
+    assert data == "US3SEA01.000 (layer LNDARE + DEPARE shallower than 5 m)"
+    with pytest.raises(charts.ChartError, match=r"holds no land features \(no polygon in layer LNDARE \+ DEPARE "
+                       r"shallower than 1 m\)$"):
+        charts.file_land(path, min_depth=1.0)
+
+
+def test_layers_without_geometries_are_skipped(tmp_path):
+    charts = _charts("geopandas", "pyogrio")
+    import geopandas
+    import pandas
+    import pyogrio
+
+    path = tmp_path / "mixed.gpkg"
+    geopandas.GeoDataFrame(geometry=[shapely.box(*ISLAND)], crs="EPSG:4326").to_file(
+        path, layer="island", engine="pyogrio")
+    pyogrio.write_dataframe(pandas.DataFrame({"note": ["an attribute table"]}), path, layer="notes")
+    (island,), data = charts.file_land(path)
+    assert np.allclose(island.bounds, ISLAND) and data == "mixed.gpkg (layer island)"
+
+
 def test_a_projected_file_is_read_in_its_crs(tmp_path):
     charts = _charts("geopandas", "pyogrio")
     import geopandas

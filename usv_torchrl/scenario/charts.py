@@ -234,9 +234,10 @@ def _polygons(geoms) -> list:
 def file_land(path: str | Path, min_depth: float | None = None) -> tuple[list, str]:
     """Land polygons (lon/lat) of the user's file, and a line naming the data.
 
-    A file with an ``LNDARE`` layer is a chart (S-57, or converted from one): its land areas, and
-    with ``min_depth`` the ``DEPARE`` depth areas whose shallowest depth (``DRVAL1``) is below it.
-    Any other file: every polygon of every layer is land. Coordinates are read in the file's CRS and
+    A chart (an S-57 file, or any file with an ``LNDARE`` layer, e.g. converted from one) gives its
+    land areas (``LNDARE``; an offshore S-57 cell may have none), and with ``min_depth`` the
+    ``DEPARE`` depth areas whose shallowest depth (``DRVAL1``) is below it. Any other file: every
+    polygon of every layer that has geometries is land. Coordinates are read in the file's CRS and
     converted to longitude/latitude (a file without a CRS must already be in longitude/latitude).
     """
     path = Path(path)
@@ -245,21 +246,24 @@ def file_land(path: str | Path, min_depth: float | None = None) -> tuple[list, s
     pyogrio = _need("pyogrio")
     _need("geopandas")
     try:
-        layers = [str(name) for name, _ in pyogrio.list_layers(path)]
+        listed = pyogrio.list_layers(path)
+        layers = [str(name) for name, _ in listed]
+        # layers without geometries (an S-57 file's DSID, a GeoPackage's attribute tables) hold no land
+        spatial = [str(name) for name, geometry_type in listed if geometry_type is not None]
+        driver = str(pyogrio.read_info(path, layer=layers[0])["driver"]) if layers else ""
     except Exception as err:  # GDAL's errors are of its own types; any means "cannot read it"
         raise ChartError(f"--source {path}: cannot read it as a vector file ({err})") from err
-    chart = S57_LAND in layers
+    chart = S57_LAND in layers or driver == "S57"
     if min_depth is not None:
         if not chart:
             raise ChartError(f"--min-depth: {path} is no chart (no {S57_LAND} layer; layers: {', '.join(layers)})")
         if S57_DEPTH not in layers:
             raise ChartError(f"--min-depth: {path} has no {S57_DEPTH} (depth area) layer")
     geoms: list = []
-    for layer in ([S57_LAND] if chart else layers):
+    read = [S57_LAND] if S57_LAND in layers else [] if chart else spatial
+    for layer in read:
         geoms += _polygons(_read_lonlat(path, layer).geometry)
-    what = f"layer {S57_LAND}" if chart else f"layer{'s' if len(layers) > 1 else ''} {', '.join(layers)}"
-    if not geoms:
-        raise ChartError(f"--source {path}: holds no land features (no polygon in {what})")
+    what = f"layer {S57_LAND}" if chart else f"layer{'s' if len(spatial) > 1 else ''} {', '.join(spatial)}"
     if min_depth is not None:
         depth = _read_lonlat(path, S57_DEPTH)
         if "DRVAL1" not in depth.columns:
@@ -267,6 +271,11 @@ def file_land(path: str | Path, min_depth: float | None = None) -> tuple[list, s
         shallow = depth[depth["DRVAL1"].astype(float) < float(min_depth)]
         geoms += _polygons(shallow.geometry)
         what += f" + {S57_DEPTH} shallower than {min_depth:g} m"
+    if not geoms:
+        if chart:
+            hint = "" if min_depth is not None else f"; --min-depth D adds its {S57_DEPTH} areas shallower than D m"
+            raise ChartError(f"--source {path}: holds no land features (no polygon in {what}{hint})")
+        raise ChartError(f"--source {path}: holds no land features (no polygon in {what or 'any layer'})")
     return geoms, f"{path.name} ({what})"
 
 
