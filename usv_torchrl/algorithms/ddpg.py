@@ -13,7 +13,6 @@ This module also holds what the two learners share: the family's schema :class:`
 
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -25,6 +24,7 @@ from usv_torchrl.agents.residual import PRIOR_KEY, ResidualActor, build_residual
 from usv_torchrl.algorithms.base import ActionNoiseMixin, ActorCriticAlgoConfig, Algorithm, NoiseConfig
 from usv_torchrl.algorithms.imitation import EXPERT_KEY, Demonstrator, Imitation, ImitationConfig
 from usv_torchrl.algorithms.loss import (
+    bound_copy,
     build_loss_forward,
     build_loss_module,
     build_optimizers,
@@ -201,8 +201,7 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
         if self.config.eval_actor == "online":
             return self.actor
         if self._target_actor is None:
-            self._target_actor = copy.deepcopy(self.actor)
-            self.loss.target_actor_network_params.to_module(self._target_actor)
+            self._target_actor = bound_copy(self.actor, self.loss.target_actor_network_params)
         return self._target_actor
 
     def pretrain(self) -> dict[str, float]:

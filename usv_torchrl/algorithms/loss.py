@@ -42,7 +42,8 @@ from usv_torchrl.algorithms.replay import PRIORITY_KEY
 from usv_torchrl.errors import ConfigError
 
 __all__ = [
-    "ADAM_IMPLS", "BoundDDPGLoss", "ForeachSoftUpdate", "build_adam", "build_loss_forward", "build_loss_module",
+    "ADAM_IMPLS", "BoundDDPGLoss", "ForeachSoftUpdate", "bound_copy", "build_adam", "build_loss_forward",
+    "build_loss_module",
     "build_optimizers", "build_target_updater", "optimizer_parameters", "set_adam_impl", "trainable_parameters",
     "update_step",
 ]
@@ -92,6 +93,18 @@ def build_loss_module(
     return loss
 
 
+def bound_copy(module: nn.Module, params: TensorDictBase) -> nn.Module:
+    """A copy of ``module`` that holds the tensors of ``params`` themselves (``to_module``, not copies
+    of them: whatever writes those tensors in place, an optimizer, a soft update, ``load_state_dict``,
+    moves the copy too), with no gradient on them: a network evaluated with other weights, e.g. the
+    target actor, without swapping them in and out on every call."""
+    copied = copy.deepcopy(module)
+    params.to_module(copied)
+    for p in copied.parameters():  # Parameter wrappers of the bound tensors
+        p.requires_grad_(False)
+    return copied
+
+
 class BoundDDPGLoss(DDPGLoss):
     """TorchRL's ``DDPGLoss`` with its four parameter swaps per call replaced by modules bound once.
 
@@ -113,16 +126,11 @@ class BoundDDPGLoss(DDPGLoss):
         self._bind()
 
     def _bind(self) -> None:
-        critic = copy.deepcopy(self.value_network)
-        self._cached_detached_value_params.to_module(critic)
-        target = copy.deepcopy(self.actor_critic)
-        self._cached_target_params.to_module(target)
         online = {id(p) for p in self.parameters()}
-        for module in (critic, target):
-            for p in module.parameters():  # Parameter wrappers of the bound tensors: no gradient is wanted
-                if id(p) in online:
-                    raise RuntimeError("a bound copy holds an online parameter of the loss module")
-                p.requires_grad_(False)
+        critic = bound_copy(self.value_network, self._cached_detached_value_params)
+        target = bound_copy(self.actor_critic, self._cached_target_params)
+        if any(id(p) in online for module in (critic, target) for p in module.parameters()):
+            raise RuntimeError("a bound copy holds an online parameter of the loss module")
         self.__dict__["_detached_critic"] = critic
         self.__dict__["_target_actor_critic"] = target
 

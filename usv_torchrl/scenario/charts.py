@@ -260,7 +260,7 @@ def file_land(path: str | Path, min_depth: float | None = None) -> tuple[list, s
         if S57_DEPTH not in layers:
             raise ChartError(f"--min-depth: {path} has no {S57_DEPTH} (depth area) layer")
     geoms: list = []
-    read = [S57_LAND] if S57_LAND in layers else [] if chart else spatial
+    read = ([S57_LAND] if S57_LAND in layers else []) if chart else spatial
     for layer in read:
         geoms += _polygons(_read_lonlat(path, layer).geometry)
     what = f"layer {S57_LAND}" if chart else f"layer{'s' if len(spatial) > 1 else ''} {', '.join(spatial)}"
