@@ -9,8 +9,12 @@ the suite's ``trondheim_1``) as a user runs it (a fresh process, the reference p
 printed), three times with the OSM land cache warm; with ``--cold`` also once with an empty cache
 (the one-off split of roaring-landmask's blob). Then evaluates each policy on the 41 maps (one boat
 per map, start -> goal, ``max_steps`` 4000: twice the longest reference path, 1,986 m, at the paper
-boat's 1 m/s) and prints a markdown table: success, collision and timeout rates, median / p90 path
-ratio among successes, and the wall time. Needs the charts extra only for the timing part.
+boat's 1 m/s; the route-guided policies with the suite's route margin, ``guidance_margin`` of
+``conf/suite/real_waters.yaml``, unless ``--guidance-margin``) and prints a markdown table: success,
+collision and timeout rates, median / p90 path ratio among successes, and the wall time. Needs the
+charts extra only for the timing part.
+
+    .venv/bin/python benchmarks/real_waters.py --skip-from-chart --guidance-margin 0.4 0.7 1.0 1.5
 """
 
 from __future__ import annotations
@@ -29,8 +33,8 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from usv_torchrl.evaluate import evaluate_suite  # noqa: E402
-from usv_torchrl.evaluation.suite import load_scenario_dir  # noqa: E402
+from usv_torchrl.evaluate import evaluate_suite, route_guided  # noqa: E402
+from usv_torchrl.evaluation.suite import load_scenario_dir, named_suite_config  # noqa: E402
 from usv_torchrl.resources import conf_dir  # noqa: E402
 
 POLICIES = ("shortest_path", "apf_route", "path_follower", "models/generalist.pt")
@@ -60,28 +64,42 @@ def main() -> int:
     ap.add_argument("--out", help="write each policy's suite files under OUT/<policy>/")
     ap.add_argument("--cold", action="store_true", help="also time from-chart with an empty OSM cache")
     ap.add_argument("--from-chart-only", action="store_true")
+    ap.add_argument("--skip-from-chart", action="store_true", help="only the suite's table(s)")
+    ap.add_argument("--guidance-margin", type=float, nargs="+",
+                    help="route margin(s) of the route-guided policies, one table each (default: the suite's)")
     args = ap.parse_args()
     torch.set_grad_enabled(False)
     torch.set_num_threads(1)
 
-    print("from-chart, 2 km x 2 km crop of Trondheim harbour, reference path included (fresh process each):")
-    if args.cold:
-        with tempfile.TemporaryDirectory() as cache:
-            print(f"  cold cache: {time_from_chart(cache):.2f} s")
-    walls = [time_from_chart(None) for _ in range(3)]
-    print(f"  warm cache: median {statistics.median(walls):.2f} s of {', '.join(f'{w:.2f}' for w in walls)} s")
+    if not args.skip_from_chart:
+        print("from-chart, 2 km x 2 km crop of Trondheim harbour, reference path included (fresh process each):")
+        if args.cold:
+            with tempfile.TemporaryDirectory() as cache:
+                print(f"  cold cache: {time_from_chart(cache):.2f} s")
+        walls = [time_from_chart(None) for _ in range(3)]
+        print(f"  warm cache: median {statistics.median(walls):.2f} s of {', '.join(f'{w:.2f}' for w in walls)} s")
     if args.from_chart_only:
         return 0
 
     scenarios = load_scenario_dir(conf_dir() / "suites" / "real_waters")
-    print(f"\nreal_waters: {len(scenarios)} maps, max_steps {args.max_steps}\n")
-    print("| policy | success | collisions | timeouts | median path ratio | p90 path ratio | wall |")
-    print("|---|---|---|---|---|---|---|")
-    for policy in args.policy or POLICIES:
+    margins = args.guidance_margin or [named_suite_config("real_waters")["guidance_margin"]]
+    for i, margin in enumerate(margins):
+        print(f"\nreal_waters: {len(scenarios)} maps, max_steps {args.max_steps}, route margin of the "
+              f"route-guided policies {margin:g} m\n")
+        # the policies without a route sail the same at every margin: in the first table only
+        policies = [p for p in args.policy or POLICIES if i == 0 or route_guided(p)]
+        table(args, scenarios, margin, policies)
+    return 0
+
+
+def table(args, scenarios, margin: float, policies) -> None:
+    print("| policy | route margin | success | collisions | timeouts | median path ratio | p90 path ratio | wall |")
+    print("|---|---|---|---|---|---|---|---|")
+    for policy in policies:
         t0 = time.perf_counter()
-        out = Path(args.out) / Path(policy).stem if args.out else None
-        a = evaluate_suite(policy, scenarios, out, max_steps=args.max_steps,
-                           source="suite=real_waters").aggregate
+        out = Path(args.out) / f"margin_{margin:g}" / Path(policy).stem if args.out else None
+        a = evaluate_suite(policy, scenarios, out, max_steps=args.max_steps, source="suite=real_waters",
+                           guidance_margin=margin).aggregate
         wall = time.perf_counter() - t0
 
         def pct(key):
@@ -90,10 +108,11 @@ def main() -> int:
         def ratio(key):
             return "-" if a[key] is None else f"{a[key]:.3f}"
 
-        print(f"| {policy} | {pct('success_rate')} ({a['successes']}/{a['maps']}) | {pct('collision_rate')} | "
+        route = "-" if a["guidance_margin"] is None else f"{a['guidance_margin']:g} m"
+        print(f"| {policy} | {route} | {pct('success_rate')} ({a['successes']}/{a['maps']}) | "
+              f"{pct('collision_rate')} | "
               f"{pct('timeout_rate')} | {ratio('median_path_ratio')} | {ratio('p90_path_ratio')} | {wall:.0f} s |",
               flush=True)
-    return 0
 
 
 if __name__ == "__main__":

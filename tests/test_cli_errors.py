@@ -127,6 +127,9 @@ def _cases(tmp: Path) -> list[tuple[str, list[str], int, str]]:
          f"scenario_dir '{no_maps}' holds no scenario file (*.yaml, *.yml)"),
         (ev, ["checkpoint=apf", f"scenario_file={bad_map}", hydra_dir], 1, str(bad_map_error.value)),
         (ev, ["checkpoint=generalist", "k_nearest=3", hydra_dir], 1, _K_NEAREST_ERROR),
+        (ev, ["checkpoint=path_follower", "suite=real_waters", "guidance_margin=1", hydra_dir], 1,
+         "guidance_margin= only applies to route-guided policies (apf_route, a checkpoint trained with "
+         "env.guidance=route): checkpoint=path_follower plans no route"),
         (ev, [hydra_dir], 1, "checkpoint= is required: a checkpoint, a run directory, an actor file, a "
                              "shipped model's name (generalist) or one of apf, apf_route, path_follower, "
                              "shortest_path, vo, vo_colregs, apf_moving, path_follower_replan"),

@@ -343,14 +343,14 @@ def test_first_done_step_is_the_end_of_each_boats_first_episode():
 # ------------------------------------------------------------------ named suites
 
 
-def _evaluate_config(*overrides: str):
+def _evaluate_config(*overrides: str, checkpoint: str = "apf"):
     from hydra import compose, initialize_config_dir
 
     from usv_torchrl.config import register_configs
 
     register_configs()
     with initialize_config_dir(str(ROOT / "conf"), version_base="1.3"):
-        return compose("evaluate", overrides=[*overrides, "checkpoint=apf"])
+        return compose("evaluate", overrides=[*overrides, f"checkpoint={checkpoint}"])
 
 
 def test_the_default_suite_is_todays_generated_maps():
@@ -359,6 +359,7 @@ def test_the_default_suite_is_todays_generated_maps():
         "name": "generated", "files": None, "generator": "obstacles", "n_maps": 0, "seed": 2026,
         "size": [20.0, 20.0], "n_obstacles": [20, 40], "kinds": ["circle", "rect", "triangle"],
         "radius_range": [0.4, 1.5], "traffic": None, "current": None, "max_steps": None,
+        "guidance_margin": None,
     }
     assert suite_scenarios(suite=cfg.suite) is None  # off until suite.n_maps > 0
     on = _evaluate_config("suite.n_maps=2", "suite.seed=3", "suite.n_obstacles=[2,3]")
@@ -486,6 +487,47 @@ def test_a_suite_may_carry_its_rollout_length_and_max_steps_overrides_it():
     assert _suite_max_steps(_evaluate_config("suite=real_waters")) == 4000
     assert _suite_max_steps(_evaluate_config("suite=real_waters", "max_steps=50")) == 50
     assert _suite_max_steps(_evaluate_config("suite=imazu")) is None  # the env options' own
+
+
+def test_a_suite_may_carry_its_route_margin_and_guidance_margin_overrides_it():
+    from usv_torchrl.errors import ConfigError
+    from usv_torchrl.evaluate import _guidance_margin
+
+    assert _evaluate_config("suite=real_waters").suite.guidance_margin == 1.0  # the prior's repulsion range
+    assert _guidance_margin(_evaluate_config("suite=real_waters")) == 1.0
+    assert _guidance_margin(_evaluate_config("suite=imazu")) is None  # the policy's own
+    assert _guidance_margin(_evaluate_config("suite=real_waters", "guidance_margin=0.4", checkpoint="apf_route")) == 0.4
+    assert _guidance_margin(_evaluate_config("guidance_margin=2", checkpoint="generalist")) == 2.0
+    with pytest.raises(ConfigError, match=r"^guidance_margin= only applies to route-guided policies \(apf_route, a "
+                       r"checkpoint trained with env.guidance=route\): checkpoint=path_follower plans no route$"):
+        _guidance_margin(_evaluate_config("suite=real_waters", "guidance_margin=1", checkpoint="path_follower"))
+    with pytest.raises(ConfigError, match=r"^guidance_margin= must be >= 0, got -0.5$"):
+        _guidance_margin(_evaluate_config("guidance_margin=-0.5", checkpoint="apf_route"))
+
+
+def test_the_route_margin_reaches_route_guided_policies_only_and_the_aggregate_names_it():
+    from usv_torchrl.evaluate import with_guidance_margin
+
+    plain = {"guidance": "none", "guidance_margin": 0.4}
+    assert with_guidance_margin(plain, 1.0) is plain  # nothing to plan: unchanged
+    routed = {"guidance": "route", "guidance_margin": 0.4}
+    assert with_guidance_margin(routed, 1.0) == {"guidance": "route", "guidance_margin": 1.0}
+    assert routed["guidance_margin"] == 0.4 and with_guidance_margin(routed, None) is routed
+    assert evaluate_suite("apf_route", [EMPTY], max_steps=5, guidance_margin=1.5).aggregate["guidance_margin"] == 1.5
+    assert evaluate_suite("apf_route", [EMPTY], max_steps=5).aggregate["guidance_margin"] == 0.4  # its own
+    tracker = evaluate_suite("path_follower", [EMPTY], max_steps=5, guidance_margin=1.5)
+    assert tracker.aggregate["guidance_margin"] is None
+    assert evaluate_suite("shortest_path", [EMPTY]).aggregate["guidance_margin"] is None
+
+
+def test_the_shipped_generalist_grazes_vancouver_2_on_the_training_margin_and_arrives_on_the_suites():
+    # The real-waters suite's one collision at the training maps' 0.4 m (docs/scenarios.md, "Real
+    # waters"): the route hugs the narrow mouth of False Creek; at the suite's 1.0 m it arrives.
+    vancouver_2 = Scenario.from_yaml(ROOT / "conf/suites/real_waters/vancouver_2.yaml")
+    tight = evaluate_suite("generalist", [vancouver_2], max_steps=1200, guidance_margin=0.4).per_map[0]
+    assert (tight["outcome"], tight["steps"]) == ("collision", 721) and -0.05 < tight["min_clearance"] < 0
+    wide = evaluate_suite("generalist", [vancouver_2], max_steps=1200, guidance_margin=1.0).per_map[0]
+    assert wide["outcome"] == "success" and wide["min_clearance"] > 0.3 and wide["path_ratio"] < 1.01
 
 
 def test_the_aggregate_source_names_the_suite():

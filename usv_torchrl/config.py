@@ -123,6 +123,9 @@ class SuiteConfig:
     current: Optional[dict[str, Any]] = None  # generator=currents: random_current's keyword arguments
     # the rollout length the suite's maps need (real waters: km-long paths); max_steps= overrides it
     max_steps: Optional[int] = None
+    # the planned route's margin from the grown obstacles for route-guided policies on these maps
+    # (None: the policy's own, 0.4 m for apf_route and the generalists); guidance_margin= overrides it
+    guidance_margin: Optional[float] = None
 
 
 @dataclass
@@ -136,6 +139,9 @@ class EvaluateConfig:
     k_nearest: Optional[int] = None  # checkpoint=apf only: obstacles it observes (default 8)
     meet_radius: Optional[float] = None
     max_steps: Optional[int] = None
+    # route-guided policies (apf_route, the generalists): the planned route's margin from the grown
+    # obstacles (default: the suite's guidance_margin, else the policy's own)
+    guidance_margin: Optional[float] = None
     device: str = "cpu"
     out_dir: Optional[str] = None  # default: Hydra's output directory
     trust_checkpoint: bool = False  # checkpoint= may load a file that runs code (README "Sharing models safely")

@@ -125,15 +125,19 @@ def evaluate_checkpoint(
     meet_radius: float | None = None,
     max_steps: int | None = None,
     device: str = "cpu",
+    guidance_margin: float | None = None,
 ) -> dict[str, Any]:
-    """Evaluate ``checkpoint`` on ``scenario`` (default: its training scenario); write files if ``out_dir``."""
+    """Evaluate ``checkpoint`` on ``scenario`` (default: its training scenario); write files if ``out_dir``.
+
+    ``guidance_margin`` sets a route-guided actor's route margin (None: its own).
+    """
     actor, state = load_actor(checkpoint, device)
     if scenario is None:
         if state.get("scenario") is None:  # an exported actor file may carry no map
             raise ConfigError(f"{checkpoint} holds no training scenario: give scenario_file=, "
                               "scenario_dir=, suite=NAME or suite.n_maps=")
         scenario = Scenario.from_dict(state["scenario"], source=f"{checkpoint} (training scenario)")
-    options = dict(state["env_options"])
+    options = with_guidance_margin(dict(state["env_options"]), guidance_margin)
     default_radius = state["config"].get("eval", {}).get("meet_radius", EvalConfig.meet_radius)
     radius = meet_radius if meet_radius is not None else default_radius
     result = greedy_evaluation(actor, scenario, options, radius, max_steps, device)
@@ -207,7 +211,28 @@ def suite_scenarios(
     return None
 
 
-def _suite_policy(checkpoint: str, scenarios: Sequence[Scenario], max_steps, device, k_nearest):
+def with_guidance_margin(options: dict[str, Any], guidance_margin: float | None) -> dict[str, Any]:
+    """``options`` with the planned route's margin set to ``guidance_margin`` where they guide by a route.
+
+    A suite's maps may need another margin than the training maps (``suite.guidance_margin``: the
+    real-waters coasts run along the route for hundreds of metres); ``None`` keeps the policy's
+    own. Options without route guidance plan no route and are returned unchanged.
+    """
+    if guidance_margin is None or options.get("guidance") != "route":
+        return options
+    return dict(options, guidance_margin=float(guidance_margin))
+
+
+def route_guided(checkpoint: str) -> bool:
+    """Whether ``checkpoint`` (a built-in's name or a file) steers along a planned route."""
+    if checkpoint in BUILTIN_POLICIES:
+        return checkpoint == "apf_route" or (checkpoint in TRAFFIC_BUILTINS and
+                                             traffic_env_options(checkpoint, {}).get("guidance") == "route")
+    return load_actor(checkpoint)[1]["env_options"].get("guidance") == "route"
+
+
+def _suite_policy(checkpoint: str, scenarios: Sequence[Scenario], max_steps, device, k_nearest,
+                  guidance_margin: float | None = None):
     """``(policy, env, policy_name)`` for a learned actor or ``apf``, the env built for the suite."""
     if checkpoint in POTENTIAL_FIELD_BUILTINS:
         # apf: the field on the plain observation (sees what a local actor sees); apf_route: on the
@@ -216,12 +241,12 @@ def _suite_policy(checkpoint: str, scenarios: Sequence[Scenario], max_steps, dev
         options, gains = default_env_options(k_nearest), {}
         if checkpoint == "apf_route":
             options, gains = dict(options, guidance="route"), ROUTE_GUIDED_GAINS
-        env = make_suite_env(scenarios, options, max_steps, device)
+        env = make_suite_env(scenarios, with_guidance_margin(options, guidance_margin), max_steps, device)
         return PotentialFieldPolicy.from_env(env, **gains), env, checkpoint
     if checkpoint in TRAFFIC_BUILTINS:
         # The traffic baselines (vo, vo_colregs, apf_moving, path_follower_replan): they see the vessels.
         options = traffic_env_options(checkpoint, default_env_options(k_nearest))
-        env = make_suite_env(scenarios, options, max_steps, device)
+        env = make_suite_env(scenarios, with_guidance_margin(options, guidance_margin), max_steps, device)
         return traffic_policy(checkpoint, env), env, checkpoint
     if checkpoint == "path_follower":
         # The classical stack: the shortest path on the grown map, tracked by pure pursuit (it knows the map).
@@ -230,7 +255,8 @@ def _suite_policy(checkpoint: str, scenarios: Sequence[Scenario], max_steps, dev
     if k_nearest is not None:
         raise ValueError(_K_NEAREST_ERROR)
     actor, state = load_actor(checkpoint, device)
-    env = make_suite_env(scenarios, dict(state["env_options"]), max_steps, device)
+    options = with_guidance_margin(dict(state["env_options"]), guidance_margin)
+    env = make_suite_env(scenarios, options, max_steps, device)
     dim = int(state["observation_dim"])
     if dim != env.observation_dim:
         raise CheckpointError(
@@ -259,29 +285,35 @@ def evaluate_suite(
     device: str = "cpu",
     k_nearest: int | None = None,
     source: str | None = None,
+    guidance_margin: float | None = None,
 ):
     """Evaluate ``checkpoint`` (a file, ``apf`` or ``shortest_path``) on every map of ``scenarios``.
 
-    Returns the :class:`~usv_torchrl.evaluation.suite.SuiteResult`; its aggregate also names the
-    ``checkpoint`` and the maps' ``source``. With ``out_dir``, writes ``SUITE_FILES`` under
+    ``guidance_margin`` sets the planned route's margin of a route-guided policy (None: its own;
+    see :func:`with_guidance_margin`). Returns the
+    :class:`~usv_torchrl.evaluation.suite.SuiteResult`; its aggregate also names the
+    ``checkpoint``, the maps' ``source`` and the route margin the policy sailed by
+    (``guidance_margin``, None without a route). With ``out_dir``, writes ``SUITE_FILES`` under
     ``<out_dir>/suite/`` (the aggregate then lists them under ``files``).
     """
     scenarios = list(scenarios)
     name = str(checkpoint)
+    margin = None
     if name == "shortest_path":
         if k_nearest is not None:
             raise ValueError("k_nearest= only applies to checkpoint=apf")
         result = reference_suite(scenarios)
         dt = None
     else:
-        policy, env, policy_name = _suite_policy(name, scenarios, max_steps, device, k_nearest)
+        policy, env, policy_name = _suite_policy(name, scenarios, max_steps, device, k_nearest, guidance_margin)
         result = suite_evaluation(policy, scenarios, {}, device=device, policy_name=policy_name, env=env)
         dt = env.limits.dt
+        margin = env.config.guidance_margin if env.config.guidance == "route" else None
     # Every suite's aggregate has the traffic keys (None where the maps have no vessels, and for
     # shortest_path, which simulates nobody), so suites compare key by key.
     for key in TRAFFIC_AGGREGATE_KEYS:
         result.aggregate.setdefault(key, None)
-    result.aggregate.update(checkpoint=name, source=source)
+    result.aggregate.update(checkpoint=name, source=source, guidance_margin=margin)
     if out_dir is not None:
         from usv_torchrl.plotting import plot_contact_sheet  # lazy: matplotlib
 
@@ -303,6 +335,22 @@ def evaluate_suite(
 def _suite_max_steps(cfg) -> int | None:
     """The rollout length of a suite run: ``max_steps=``, else the suite's own (``suite.max_steps``)."""
     return cfg.max_steps if cfg.max_steps is not None else cfg.suite.max_steps
+
+
+def _guidance_margin(cfg) -> float | None:
+    """The route margin of a run: ``guidance_margin=``, else the suite's (``suite.guidance_margin``).
+
+    ``guidance_margin=`` for a policy that plans no route is an error, not ignored; the suite's
+    own margin applies to the route-guided policies among those a suite is run with.
+    """
+    if cfg.guidance_margin is None:
+        return cfg.suite.guidance_margin
+    if not cfg.guidance_margin >= 0:
+        raise ConfigError(f"guidance_margin= must be >= 0, got {cfg.guidance_margin!r}")
+    if not route_guided(str(cfg.checkpoint)):
+        raise ConfigError(f"guidance_margin= only applies to route-guided policies (apf_route, a checkpoint "
+                          f"trained with env.guidance=route): checkpoint={cfg.checkpoint} plans no route")
+    return float(cfg.guidance_margin)
 
 
 def _suite_source(cfg) -> str:
@@ -338,6 +386,7 @@ def _hydra_main(cfg: DictConfig) -> None:
             raise ConfigError("checkpoint= is required: a checkpoint, a run directory, an actor file, a shipped "
                               "model's name (generalist) or one of " + ", ".join(BUILTIN_POLICIES))
         out_dir = cfg.out_dir or HydraConfig.get().runtime.output_dir
+        margin = _guidance_margin(cfg)
         try:
             if cfg.k_nearest is not None and cfg.checkpoint not in POTENTIAL_FIELD_BUILTINS:
                 raise ValueError(_K_NEAREST_ERROR)
@@ -352,12 +401,13 @@ def _hydra_main(cfg: DictConfig) -> None:
             raise ConfigError(str(err)) from err
         if scenarios is not None:
             result = evaluate_suite(cfg.checkpoint, scenarios, out_dir, _suite_max_steps(cfg), cfg.device,
-                                    cfg.k_nearest, source=_suite_source(cfg))
+                                    cfg.k_nearest, source=_suite_source(cfg),
+                                    guidance_margin=margin)
             print(json.dumps(result.aggregate))
             return
         scenario = Scenario.from_yaml(cfg.scenario_file) if cfg.scenario_file else None
         metrics = evaluate_checkpoint(cfg.checkpoint, scenario, out_dir, cfg.meet_radius, cfg.max_steps,
-                                      cfg.device)
+                                      cfg.device, margin)
         print(json.dumps(metrics))
 
 

@@ -13,3 +13,10 @@ n_maps: 0
 traffic: null
 current: null
 max_steps: 4000
+# The route-guided policies' route margin (apf_route, the generalists; 0.4 m on the 20 m training
+# maps, where the route only rounds small obstacles): here coasts run beside the route for hundreds
+# of metres, and a route inside the prior potential field's repulsion range (its
+# influence_distance, 1.0 m) has the field push the boat off it the whole way. 1.0 m keeps the
+# route out of that range (guidance_margin= on the command line overrides it; docs/scenarios.md,
+# "Real waters", has the suite at 0.4, 0.7, 1.0 and 1.5 m).
+guidance_margin: 1.0
