@@ -352,6 +352,43 @@ def test_file_errors_name_the_file(tmp_path, capsys):
                                        "with DEPARE depth areas)\n")
 
 
+def _land_blob() -> tuple[shapely.MultiPolygon, list]:
+    holes = [[(1, 1), (2, 1), (2, 2)], [(3, 3), (3.5, 3), (3.5, 3.5)]]
+    holed = shapely.Polygon([(0, 0), (4, 0), (4, 4), (0, 4)], holes)
+    parts = [holed, shapely.box(10, 10, 11, 12), shapely.Polygon([(20, 0), (21, 0), (20.5, 1)])]
+    return shapely.MultiPolygon(parts), parts
+
+
+@pytest.mark.parametrize("encoding", [{}, {"byte_order": 0}, {"include_srid": True}])
+def test_the_osm_cache_splits_a_multipolygon_blob_into_each_polygons_own_wkb(encoding):
+    charts = _charts()
+    multi, parts = _land_blob()
+    if encoding.get("include_srid"):
+        multi = shapely.set_srid(multi, 4326)
+    split = charts._split_multipolygon_wkb(shapely.to_wkb(multi, **encoding), np.array(parts))
+    # sliced in place (little-endian ISO WKB) or re-encoded (any other layout): the same bytes
+    pieces = [split["wkb"][a:b].tobytes() for a, b in zip(split["offsets"][:-1], split["offsets"][1:])]
+    assert pieces == [shapely.to_wkb(g) for g in parts]
+    assert split["offsets"][-1] == len(split["wkb"]) and len(split["offsets"]) == 4
+
+
+def test_osm_land_reads_the_polygons_that_meet_the_crop_from_a_fresh_cache(tmp_path, monkeypatch):
+    import sys
+    import types
+
+    charts = _charts("roaring_landmask")
+    multi, parts = _land_blob()
+    fake = types.SimpleNamespace(Shapes=types.SimpleNamespace(wkb=lambda provider: shapely.to_wkb(multi)),
+                                 LandmaskProvider=types.SimpleNamespace(Osm="osm"))
+    monkeypatch.setitem(sys.modules, "roaring_landmask", fake)
+    land = charts.osm_land((3.5, 3.5, 10.5, 10.5), cache=tmp_path)  # meets the holed square and the box
+    assert [shapely.equals_exact(a, b, 0) for a, b in zip(land, parts[:2])] == [True, True] and len(land) == 2
+    assert charts.osm_land((19, -1, 19.9, 2), cache=tmp_path) == []  # between the box and the triangle
+    (root,) = tmp_path.iterdir()
+    assert root.name.startswith("osm_land-") and sorted(f.name for f in root.iterdir()) == [
+        "bounds.npy", "offsets.npy", "wkb.npy"]
+
+
 def test_osm_land_of_trondheim_harbour(tmp_path):
     charts = _charts("roaring_landmask")
     # the crop the issue measured: 7 polygons, 130 vertices (built once into the user's cache)

@@ -172,7 +172,7 @@ def cache_dir() -> Path:
 def _osm_index(cache: Path | None = None) -> dict[str, np.ndarray]:
     """Every OSM land polygon's bounds and WKB, memory-mapped from the cache (built on first use).
 
-    ``roaring_landmask`` hands out all 745,676 polygons as one WKB blob (about 7 s, and 1.5 s more to
+    ``roaring_landmask`` hands out all 745,676 polygons as one WKB blob (4.6-7 s, and 1.3 s more to
     parse); a crop needs a handful, so the blob is split once into per-polygon WKB with a bounds table,
     and a crop reads only the polygons whose bounds meet it.
     """
@@ -182,11 +182,9 @@ def _osm_index(cache: Path | None = None) -> dict[str, np.ndarray]:
     root = (cache or cache_dir()) / f"osm_land-{version('roaring-landmask')}"
     names = ("bounds", "offsets", "wkb")
     if not all((root / f"{n}.npy").exists() for n in names):
-        parts = shapely.get_parts(shapely.from_wkb(rl.Shapes.wkb(rl.LandmaskProvider.Osm)))
-        blobs = shapely.to_wkb(parts)
-        lengths = np.fromiter((len(b) for b in blobs), np.int64, len(blobs))
-        arrays = {"bounds": shapely.bounds(parts), "offsets": np.concatenate([[0], np.cumsum(lengths)]),
-                  "wkb": np.frombuffer(b"".join(blobs), np.uint8)}
+        blob = rl.Shapes.wkb(rl.LandmaskProvider.Osm)
+        parts = shapely.get_parts(shapely.from_wkb(blob))
+        arrays = {"bounds": shapely.bounds(parts), **_split_multipolygon_wkb(blob, parts)}
         root.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(dir=root.parent, prefix=".osm_land-"))
         tmp.chmod(0o755)  # mkdtemp's 0700 would hide a shared cache from other users
@@ -199,6 +197,22 @@ def _osm_index(cache: Path | None = None) -> dict[str, np.ndarray]:
                 (tmp / f"{n}.npy").unlink()
             tmp.rmdir()
     return {n: np.load(root / f"{n}.npy", mmap_mode="r") for n in names}
+
+
+def _split_multipolygon_wkb(blob: bytes, parts) -> dict[str, np.ndarray]:
+    """``offsets`` and ``wkb``: each of ``parts`` (the polygons of the MultiPolygon ``blob``) as WKB.
+
+    A 2-D little-endian MultiPolygon's WKB is its 9-byte header followed by its polygons' own WKB,
+    each ``9 + 4 * rings + 16 * points`` bytes, so the blob is sliced where it lies instead of
+    re-encoding every polygon (1.5 s of a cold cache); any other layout is re-encoded.
+    """
+    sizes = 9 + 4 * (1 + shapely.get_num_interior_rings(parts)) + 16 * shapely.get_num_coordinates(parts)
+    offsets = np.concatenate([[0], np.cumsum(sizes)])
+    if blob[:5] == b"\x01\x06\x00\x00\x00" and 9 + int(offsets[-1]) == len(blob):
+        return {"offsets": offsets, "wkb": np.frombuffer(blob, np.uint8, offset=9)}
+    blobs = shapely.to_wkb(parts)
+    lengths = np.fromiter((len(b) for b in blobs), np.int64, len(blobs))
+    return {"offsets": np.concatenate([[0], np.cumsum(lengths)]), "wkb": np.frombuffer(b"".join(blobs), np.uint8)}
 
 
 def osm_land(bounds: Sequence[float], cache: Path | None = None) -> list:
