@@ -223,34 +223,41 @@ def with_guidance_margin(options: dict[str, Any], guidance_margin: float | None)
     return dict(options, guidance_margin=float(guidance_margin))
 
 
+def _builtin_env_options(checkpoint: str, k_nearest: int | None = None) -> dict[str, Any]:
+    """The ``USVEnv`` options a simulated built-in planner sails with (not ``shortest_path``)."""
+    options = default_env_options(k_nearest)
+    if checkpoint == "apf_route":
+        # on the route-guided observation (the goal features point along the planned route): the
+        # prior of the route-guided generalist
+        return dict(options, guidance="route")
+    if checkpoint in TRAFFIC_BUILTINS:
+        return traffic_env_options(checkpoint, options)
+    return options  # apf (sees what a local actor sees), path_follower (plans its own path)
+
+
 def route_guided(checkpoint: str) -> bool:
     """Whether ``checkpoint`` (a built-in's name or a file) steers along a planned route."""
-    if checkpoint in BUILTIN_POLICIES:
-        return checkpoint == "apf_route" or (checkpoint in TRAFFIC_BUILTINS and
-                                             traffic_env_options(checkpoint, {}).get("guidance") == "route")
-    return load_actor(checkpoint)[1]["env_options"].get("guidance") == "route"
+    if checkpoint == "shortest_path":
+        return False
+    options = _builtin_env_options(checkpoint) if checkpoint in BUILTIN_POLICIES else \
+        load_actor(checkpoint)[1]["env_options"]
+    return options.get("guidance") == "route"
 
 
 def _suite_policy(checkpoint: str, scenarios: Sequence[Scenario], max_steps, device, k_nearest,
                   guidance_margin: float | None = None):
     """``(policy, env, policy_name)`` for a learned actor or ``apf``, the env built for the suite."""
-    if checkpoint in POTENTIAL_FIELD_BUILTINS:
-        # apf: the field on the plain observation (sees what a local actor sees); apf_route: on the
-        # route-guided one (the goal features point along the planned route), with the gains
-        # tuned for it: the prior of the route-guided generalist.
-        options, gains = default_env_options(k_nearest), {}
-        if checkpoint == "apf_route":
-            options, gains = dict(options, guidance="route"), ROUTE_GUIDED_GAINS
-        env = make_suite_env(scenarios, with_guidance_margin(options, guidance_margin), max_steps, device)
-        return PotentialFieldPolicy.from_env(env, **gains), env, checkpoint
-    if checkpoint in TRAFFIC_BUILTINS:
-        # The traffic baselines (vo, vo_colregs, apf_moving, path_follower_replan): they see the vessels.
-        options = traffic_env_options(checkpoint, default_env_options(k_nearest))
-        env = make_suite_env(scenarios, with_guidance_margin(options, guidance_margin), max_steps, device)
-        return traffic_policy(checkpoint, env), env, checkpoint
-    if checkpoint == "path_follower":
+    if checkpoint in BUILTIN_POLICIES:
+        options = with_guidance_margin(_builtin_env_options(checkpoint, k_nearest), guidance_margin)
+        env = make_suite_env(scenarios, options, max_steps, device)
+        if checkpoint in POTENTIAL_FIELD_BUILTINS:
+            # apf_route with the gains tuned for the route-guided observation
+            gains = ROUTE_GUIDED_GAINS if checkpoint == "apf_route" else {}
+            return PotentialFieldPolicy.from_env(env, **gains), env, checkpoint
+        if checkpoint in TRAFFIC_BUILTINS:
+            # The traffic baselines (vo, vo_colregs, apf_moving, path_follower_replan): they see the vessels.
+            return traffic_policy(checkpoint, env), env, checkpoint
         # The classical stack: the shortest path on the grown map, tracked by pure pursuit (it knows the map).
-        env = make_suite_env(scenarios, default_env_options(k_nearest), max_steps, device)
         return PathFollowerPolicy.from_env(env), env, "path_follower"
     if k_nearest is not None:
         raise ValueError(_K_NEAREST_ERROR)
