@@ -62,6 +62,16 @@ def test_the_target_actor_is_evaluated_and_follows_the_soft_updates(family):
     assert algorithm.direction_policy(0)[0] is algorithm.actor
 
 
+def test_explore_actor_target_has_the_collectors_sail_the_evaluated_actor_with_their_own_noise():
+    algorithm = _algorithm("algo.explore_actor=target", "algo.tau=0.5")
+    for i in (0, 1):
+        policy = algorithm.direction_policy(i)
+        assert policy[0] is algorithm.evaluated_actor and policy[1] is algorithm.noises[i]
+        assert algorithm.collector_policy(i)[0] is algorithm.evaluated_actor
+    with pytest.raises(ConfigError, match=r"^algo.explore_actor: expected one of \['online', 'target'\], got 'slow'$"):
+        _algorithm("algo.explore_actor=slow")
+
+
 def test_online_evaluates_the_online_actor_and_checkpoints_as_before():
     algorithm = _algorithm("algo.eval_actor=online")
     assert algorithm.evaluated_actor is algorithm.actor

@@ -9,7 +9,7 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from usv_torchrl.algorithms.imitation import EXPERT_KEY, Imitation, NoisyExpert
+from usv_torchrl.algorithms.imitation import EXPERT_KEY, Demonstrator, Imitation, ImitationConfig, NoisyExpert
 from usv_torchrl.controllers.path_follower import PathFollowerPolicy
 from usv_torchrl.envs import USVEnv, USVEnvConfig
 from usv_torchrl.planning.route import planned_paths
@@ -102,6 +102,22 @@ def test_noisy_expert_keeps_the_clean_label():
     assert out["action"].abs().max() <= 1.0
     with pytest.raises(ValueError, match="demo_noise"):
         NoisyExpert(-1.0)
+
+
+def test_demonstrations_split_over_the_collectors_by_demo_split():
+    envs = [USVEnv(OPEN, batch_size=[4], k_nearest=1), USVEnv(OPEN, batch_size=[4], k_nearest=1)]
+
+    def frames(split):
+        demos = Demonstrator(ImitationConfig(demo_frames=64, demo_split=split), envs)
+        return [d.numel() for d in demos.demonstrations(envs, 64, ["observation", "action"])]
+
+    assert frames(None) == [32, 32]  # equal shares: 8 steps of 4 boats each
+    assert frames([1, 3]) == [16, 48]  # shares are normalised: a quarter and three quarters
+    assert frames([0.5, 1.0]) == [20, 40]  # 64/3 = 21 and 2*64/3 = 42 frames, whole steps of 4 boats
+    for bad in ([1.0], [1.0, -1.0], [0.0, 0.0]):
+        with pytest.raises(ValueError, match=r"algo.imitation.demo_split must be 2 shares >= 0 \(one per "
+                                             r"collector: origin, goal\) with a positive sum, got "):
+            frames(bad)
 
 
 def test_pure_behaviour_cloning_loss_is_the_squared_action_error():

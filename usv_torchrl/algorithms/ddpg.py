@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import torch
+from tensordict.nn import TensorDictSequential
 from torchrl.data import Bounded
 
 from usv_torchrl.agents import build_ddpg_agent
@@ -126,6 +127,10 @@ class DDPGAlgoConfig(ActorCriticAlgoConfig):
     # worst training window after the solved point held in both directions on 19 against 17, and no
     # seed solved later than episode 352 against 452; RESULTS.md "A learner that drives")
     eval_actor: str = "target"
+    # The actor the collectors' noisy boats sail, plus the noise: online (the default) | target (the
+    # Polyak average; tried for the training windows after the solved point, worse on 4 seeds:
+    # RESULTS.md "A learner that drives")
+    explore_actor: str = "online"
 
 
 def configured_residual_actor(config: DDPGAlgoConfig, observation_dim: int, env_options: dict,
@@ -189,9 +194,24 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
         if config.eval_actor not in EVAL_ACTORS:
             raise ConfigError(f"algo.eval_actor: expected one of {list(EVAL_ACTORS)}, got {config.eval_actor!r}")
         self._target_actor = None  # the evaluated actor of eval_actor=target, built at its first use
+        if config.explore_actor not in EVAL_ACTORS:
+            raise ConfigError(f"algo.explore_actor: expected one of {list(EVAL_ACTORS)}, got "
+                              f"{config.explore_actor!r}")
 
     def collector_policy(self, i: int):
         return self.direction_policy(i)
+
+    def direction_policy(self, i: int):
+        """Collector ``i``'s noisy policy; with ``algo.explore_actor=target`` the target actor's copy
+        (it holds the loss module's target parameters, so it follows the soft updates) sails it."""
+        if self.config.explore_actor == "online":
+            return super().direction_policy(i)
+        return TensorDictSequential(self._target_actor_copy(), self.noises[i] if len(self.noises) > 1 else self.noise)
+
+    def _target_actor_copy(self):
+        if self._target_actor is None:
+            self._target_actor = bound_copy(self.actor, self.loss.target_actor_network_params)
+        return self._target_actor
 
     @property
     def evaluated_actor(self):
@@ -200,9 +220,7 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
         write those tensors in place, so the copy follows them)."""
         if self.config.eval_actor == "online":
             return self.actor
-        if self._target_actor is None:
-            self._target_actor = bound_copy(self.actor, self.loss.target_actor_network_params)
-        return self._target_actor
+        return self._target_actor_copy()
 
     def pretrain(self) -> dict[str, float]:
         """``algo.imitation.demo_frames`` demonstrator transitions into the buffer (none: nothing)."""

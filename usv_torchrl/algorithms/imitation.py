@@ -21,6 +21,7 @@ its observation only: nothing of the demonstrator or of the map is left.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Optional
 
 import torch
 from tensordict import TensorDict, TensorDictBase
@@ -47,6 +48,8 @@ class ImitationConfig:
 
     enabled: bool = False
     demo_frames: int = 0  # demonstrator transitions put into the buffer before training (not in `frames`)
+    # each collector's share of demo_frames, in collector order (origin, goal); null: equal shares
+    demo_split: Optional[list[float]] = None
     demo_noise: float = 0.3  # std of the Gaussian noise on the executed demo actions (labels stay clean)
     pretrain_updates: int = 0  # updates on the demonstrations (BC + critic TD) before training
     bc_weight: float = 1.0
@@ -90,8 +93,17 @@ class Demonstrator:
         """About ``frames`` demonstrator transitions (split over the envs' directions): one ``[N, T]``
         rollout per env, as a collector yields it (so the buffer stores them as it stores collected ones)."""
         out = []
-        per_env = max(1, int(frames) // len(envs))
+        split = self.cfg.demo_split
+        if split is None:
+            shares = [1.0 / len(envs)] * len(envs)
+        else:
+            shares = [float(x) for x in split]
+            if len(shares) != len(envs) or any(x < 0 for x in shares) or sum(shares) <= 0:
+                raise ConfigError(f"algo.imitation.demo_split must be {len(envs)} shares >= 0 (one per "
+                                  f"collector: origin, goal) with a positive sum, got {list(split)!r}")
+            shares = [x / sum(shares) for x in shares]
         for i, env in enumerate(envs):
+            per_env = max(1, int(int(frames) * shares[i]))
             # A separate env instance: the collectors' envs (and their carried observations) stay as they are.
             demo_env = USVEnv(env.scenarios, batch_size=env.batch_size, device=env.device, **env.options())
             demo_env.set_seed(10_000 + i)
