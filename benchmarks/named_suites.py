@@ -5,7 +5,7 @@
 
 Rows: each suite (``conf/suite/<name>.yaml``, read as ``python -m usv_torchrl.evaluate suite=<name>``
 reads it) x each policy: the built-in planners ``shortest_path`` (the reference, no boat),
-``apf``, ``apf_route``, ``path_follower``, the traffic baselines ``vo``, ``vo_colregs``,
+``apf``, ``apf_route``, ``path_follower``, the traffic baselines ``vo``, ``vo_colregs``, ``vo_current``,
 ``apf_moving``, ``path_follower_replan``, then every ``--checkpoint`` (default
 ``models/generalist.pt``). Columns: success, collision, near-miss and COLREG-compliance rates
 (``docs/metrics.md``; ``-`` where the maps have no vessels or the policy simulates no boat),

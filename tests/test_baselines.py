@@ -18,7 +18,7 @@ from usv_torchrl.controllers.velocity_obstacle import VelocityObstaclePolicy, di
 from usv_torchrl.envs import USVEnv
 from usv_torchrl.evaluate import BUILTIN_POLICIES, default_env_options, evaluate_suite
 from usv_torchrl.evaluation.suite import make_suite_env
-from usv_torchrl.scenario import Circle, Scenario, Vessel
+from usv_torchrl.scenario import Circle, Current, Scenario, Vessel
 
 #: Open water, boat west -> east along y = 10, a vessel coming the other way on the same line.
 EMPTY = Scenario(size=(20, 20), start=(2, 10), goal=(18, 10), name="empty").validate()
@@ -33,7 +33,7 @@ def _no_grad():
 
 
 def test_every_traffic_baseline_is_a_builtin_checkpoint_name():
-    assert set(TRAFFIC_BUILTINS) == {"vo", "vo_colregs", "apf_moving", "path_follower_replan"}
+    assert set(TRAFFIC_BUILTINS) == {"vo", "vo_colregs", "vo_current", "apf_moving", "path_follower_replan"}
     assert set(TRAFFIC_BUILTINS) <= set(BUILTIN_POLICIES)
     with pytest.raises(ValueError, match=r"unknown traffic baseline 'vvo' \(known: vo, vo_colregs"):
         traffic_env_options("vvo", {})
@@ -111,6 +111,51 @@ def test_vo_rejects_the_straight_course_into_a_head_on_vessel_and_keeps_clear_of
     # straight ahead (0) meets the vessel within 8 s; the obstacle is to starboard, so the
     # admissible heading closest to the goal is a turn to port
     assert heading.item() > 0
+
+
+#: EMPTY with a uniform current of 0.5 m/s from north to south, across the boat's line
+CROSS_CURRENT = Scenario(size=(20, 20), start=(2, 10), goal=(18, 10), name="cross_current",
+                         current=Current(uniform=(0.0, -0.5))).validate()
+
+
+def test_vo_current_needs_the_flow_sensor():
+    with pytest.raises(ValueError, match=r"^current_aware needs the flow sensor in the observation "
+                                         r"\(env.observe_current=true\)$"):
+        VelocityObstaclePolicy(0, 0, current_aware=True)
+    with pytest.raises(ValueError, match="current_aware must be true or false, got 1"):
+        VelocityObstaclePolicy(0, 0, observe_current=True, current_aware=1)
+    assert traffic_env_options("vo_current", default_env_options())["observe_current"] is True
+    assert traffic_env_options("vo", default_env_options())["observe_current"] is False
+
+
+def test_vo_current_turns_into_a_cross_current_and_is_vo_without_one():
+    env = USVEnv([CROSS_CURRENT, EMPTY], batch_size=[2], min_speed=0.2, k_nearest=0, k_vessels=0,
+                 observe_current=True, initial_heading=0.0)
+    obs = env.reset()["observation"]
+    # the flow sensor in the boat frame (heading east): 0.5 m/s to starboard (-y), / max_speed 1
+    assert obs[0, -2:].tolist() == pytest.approx([0.0, -0.5]) and obs[1, -2:].tolist() == [0.0, 0.0]
+    plain, aware = VelocityObstaclePolicy.from_env(env), VelocityObstaclePolicy.from_env(env, current_aware=True)
+    h_plain, _, _ = plain.choose(obs)
+    h_aware, _, _ = aware.choose(obs)
+    # the goal dead ahead: the plain VO holds its heading; judged over ground, the velocity closest
+    # to (1, 0) m/s is the one that turns furthest to port (up-current) within the window
+    lim = env.limits
+    window = min(lim.max_angular_acceleration * lim.dt, lim.max_angular_velocity) * lim.dt
+    assert h_plain.tolist() == pytest.approx([0.0, 0.0], abs=1e-6)
+    assert h_aware.tolist() == pytest.approx([window, 0.0], abs=1e-6)
+    assert torch.equal(aware.actions(obs)[1], plain.actions(obs)[1])
+
+
+def test_vo_current_holds_the_line_across_the_current_that_vo_is_carried_off():
+    def sail(name):  # (largest distance off the line y = 10, steps to the goal)
+        env = make_suite_env([CROSS_CURRENT], traffic_env_options(name, default_env_options()), max_steps=60)
+        td = env.rollout(60, traffic_policy(name, env), break_when_any_done=True)
+        assert td.get(("next", "success"))[0, -1].item()
+        return (td.get(("next", "position"))[0, :, 1] - 10.0).abs().max().item(), td.shape[1]
+
+    (vo_off, vo_steps), (aware_off, aware_steps) = sail("vo"), sail("vo_current")
+    # (measured: 0.94 m and 21 steps against 0.39 m and 19)
+    assert vo_off > 0.8 and aware_off < 0.5 * vo_off and aware_steps < vo_steps
 
 
 def test_vessel_capsule_contains_the_swept_disk():

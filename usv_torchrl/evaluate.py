@@ -255,7 +255,7 @@ def _suite_policy(checkpoint: str, scenarios: Sequence[Scenario], max_steps, dev
             gains = ROUTE_GUIDED_GAINS if checkpoint == "apf_route" else {}
             return PotentialFieldPolicy.from_env(env, **gains), env, checkpoint
         if checkpoint in TRAFFIC_BUILTINS:
-            # The traffic baselines (vo, vo_colregs, apf_moving, path_follower_replan): they see the vessels.
+            # The traffic baselines (controllers/traffic.py): they see the vessels.
             return traffic_policy(checkpoint, env), env, checkpoint
         # The classical stack: the shortest path on the grown map, tracked by pure pursuit (it knows the map).
         return PathFollowerPolicy.from_env(env), env, "path_follower"

@@ -5,12 +5,15 @@ name                       policy                                               
 =========================  ======================================================  ==============
 ``vo``                     :class:`VelocityObstaclePolicy`                          route-guided
 ``vo_colregs``             :class:`ColregsVelocityObstaclePolicy` (rules 8, 13-17)   route-guided
+``vo_current``             :class:`VelocityObstaclePolicy`, ``current_aware``        route-guided,
+                                                                                   flow sensor
 ``apf_moving``             :class:`MovingPotentialFieldPolicy`, ``apf_route`` gains  route-guided
 ``path_follower_replan``   :class:`ReplanningPathFollower`                          plain
 =========================  ======================================================  ==============
 
 All see ``TRAFFIC_K_VESSELS`` vessel slots (the random traffic suites have up to 8 vessels per
-map). See ``docs/baselines.md``.
+map). ``vo_current`` is ``vo`` judging its candidates by their velocity over ground (the flow
+sensor's current added): on maps without a current it is ``vo``. See ``docs/baselines.md``.
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ from usv_torchrl.controllers.velocity_obstacle import VelocityObstaclePolicy
 
 __all__ = ["TRAFFIC_BUILTINS", "TRAFFIC_K_VESSELS", "traffic_env_options", "traffic_policy"]
 
-TRAFFIC_BUILTINS = ("vo", "vo_colregs", "apf_moving", "path_follower_replan")
+TRAFFIC_BUILTINS = ("vo", "vo_colregs", "vo_current", "apf_moving", "path_follower_replan")
 #: vessel slots the traffic baselines observe
 TRAFFIC_K_VESSELS = 8
 
@@ -37,6 +40,8 @@ def traffic_env_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
     options = dict(options, k_vessels=TRAFFIC_K_VESSELS)
     if name != "path_follower_replan":  # the tracker has its own plans; the others steer along the route
         options["guidance"] = "route"
+    if name == "vo_current":
+        options["observe_current"] = True
     return options
 
 
@@ -46,6 +51,8 @@ def traffic_policy(name: str, env):
         return VelocityObstaclePolicy.from_env(env)
     if name == "vo_colregs":
         return ColregsVelocityObstaclePolicy.from_env(env)
+    if name == "vo_current":
+        return VelocityObstaclePolicy.from_env(env, current_aware=True)
     if name == "apf_moving":
         return MovingPotentialFieldPolicy.from_env(env, **ROUTE_GUIDED_GAINS)
     if name == "path_follower_replan":

@@ -104,7 +104,11 @@ class VelocityObstaclePolicy(TensorDictModuleBase):
         k, k_vessels: the env's obstacle and vessel slots (``env.k``, ``env.k_vessels``).
         obs_scale: the env's ``obs_scale``.
         limits: the env's kinematic limits.
-        observe_current: whether the observation ends with the flow sensor (it is not used).
+        observe_current: whether the observation ends with the flow sensor.
+        current_aware: judge each candidate by its velocity over ground, the candidate's through the
+            water plus the flow sensor's current (needs ``observe_current``): its time to the
+            static obstacles and its distance to the preferred velocity over ground, so the boat
+            crabs against a cross-current. False (``vo``): the water velocity, the current ignored.
         n_headings, n_speeds: the candidate grid.
         vessel_horizon, static_horizon: how far ahead (s) a candidate must be free of vessels /
             of obstacles and edges.
@@ -123,8 +127,14 @@ class VelocityObstaclePolicy(TensorDictModuleBase):
         observe_current: bool = False, n_headings: int = 21, n_speeds: int = 4,
         vessel_horizon: float = 8.0, static_horizon: float = 4.0, vessel_margin: float = 1.0,
         static_margin: float = 0.1, colregs_weight: float = 0.0, colregs_band: float = 2.0,
+        current_aware: bool = False,
     ) -> None:
         super().__init__()
+        if not isinstance(current_aware, bool):
+            raise ValueError(f"current_aware must be true or false, got {current_aware!r}")
+        if current_aware and not observe_current:
+            raise ValueError("current_aware needs the flow sensor in the observation (env.observe_current=true)")
+        self.current_aware = current_aware
         for name, value in (("k", k), ("k_vessels", k_vessels)):
             if not (isinstance(value, int) and not isinstance(value, bool) and value >= 0):
                 raise ValueError(f"{name} must be a non-negative int, got {value!r}")
@@ -191,6 +201,9 @@ class VelocityObstaclePolicy(TensorDictModuleBase):
         speed = obs[..., 0] * lim.max_speed
         goal = obs[..., 2:4] * s
         heading, cand_speed, velocity = self.candidates(speed, obs[..., 1] * lim.max_angular_velocity)
+        # the obstacles and the goal see the velocity over ground; the vessels' test needs no change
+        # (VesselSlots.velocity is through the boat's water, so the current cancels in w - u)
+        ground = velocity + obs[..., -2:].unsqueeze(-2) * lim.max_speed if self.current_aware else velocity
 
         # static: obstacle slots and the four edges, as tangent half-planes
         edges = obs[..., 7:15].unflatten(-1, (4, 2)) * s
@@ -198,7 +211,7 @@ class VelocityObstaclePolicy(TensorDictModuleBase):
         off = torch.cat((slots[..., :2] * s, edges), -2)
         dist = torch.cat((slots[..., 2] * s, edges.norm(dim=-1)), -1)
         valid = torch.cat((slots[..., 3] > 0.5, torch.ones_like(edges[..., 0], dtype=torch.bool)), -1)
-        t_static = plane_time_to_collision(off, dist, velocity, self.static_margin)
+        t_static = plane_time_to_collision(off, dist, ground, self.static_margin)
         t_static = torch.where(valid.unsqueeze(-2), t_static, math.inf).amin(-1)  # [*B, C]
 
         ves = None
@@ -212,7 +225,7 @@ class VelocityObstaclePolicy(TensorDictModuleBase):
             t_slots = torch.where(ves.valid.unsqueeze(-2), t_slots, math.inf)
 
         preferred = lim.max_speed * goal / goal.norm(dim=-1, keepdim=True).clamp_min(_EPS)
-        cost = (velocity - preferred.unsqueeze(-2)).norm(dim=-1) / lim.max_speed
+        cost = (ground - preferred.unsqueeze(-2)).norm(dim=-1) / lim.max_speed
         return dict(heading=heading, speed=cand_speed, velocity=velocity, t_static=t_static,
                     t_vessel_slots=t_slots, cost=cost, own_speed=speed, slots=ves, planes=(off, dist, valid))
 
