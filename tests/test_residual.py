@@ -238,6 +238,7 @@ def test_the_water_generalist_preset_composes():
     cfg = load_config(overrides=["+experiment=generalist_water"])
     assert cfg.algo.name == "generalist_water" and cfg.env.k_vessels == 8 and cfg.env.observe_current
     assert cfg.algo.residual.prior == "velocity_obstacle" and cfg.algo.residual.cache_prior
+    assert dict(cfg.algo.residual.vo_params) == {"current_aware": True}  # the vo_current planner
     assert dict(cfg.scenario.generator.current) == {"n_vortices": [1, 3], "speed_range": [0.2, 0.6]}
     assert dict(cfg.scenario.generator.traffic) == {"n_vessels": [2, 8]}
     assert not load_config(overrides=["+experiment=generalist_traffic"]).algo.residual.cache_prior

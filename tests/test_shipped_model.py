@@ -64,12 +64,13 @@ def test_the_traffic_model_sees_three_vessels_through_the_moving_potential_field
     assert state["header"]["observation"]["k_vessels"] == 3 and state["config"]["algo"]["residual"]["enabled"]
 
 
-def test_the_water_model_sees_eight_vessels_and_the_current_through_the_velocity_obstacle_planner():
+def test_the_water_model_sees_eight_vessels_and_the_current_through_the_velocity_obstacle_planner_over_ground():
     from usv_torchrl.controllers.velocity_obstacle import VelocityObstaclePolicy
 
     actor, state = load_actor(ROOT / "models" / "generalist_water.pt")
     assert state["env_options"]["k_vessels"] == 8 and state["env_options"]["observe_current"] is True
     assert isinstance(actor.prior, VelocityObstaclePolicy) and (actor.prior.k, actor.prior.k_vessels) == (8, 8)
+    assert actor.prior.current_aware  # the vo_current planner: its velocities judged over ground
     assert actor.in_keys == ["observation"]  # trained on cached priors, it computes its own when it plans
     residual = state["config"]["algo"]["residual"]
     assert residual["prior"] == "velocity_obstacle" and residual["cache_prior"] is True
