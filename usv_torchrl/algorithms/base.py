@@ -286,6 +286,10 @@ class ActionNoiseMixin:
         """The exploration policy of collector ``i`` (the shared one unless gated per direction)."""
         return self.policies[i] if len(self.policies) > 1 else self.policy
 
+    def direction_noise(self, i: int):
+        """The noise module of collector ``i``'s policy (the shared one unless gated per direction)."""
+        return self.noises[i] if len(self.noises) > 1 else self.noise
+
     def exploration_step(self, env_steps: int) -> None:
         for noise in self.noises:
             noise.step(int(env_steps))

@@ -206,7 +206,7 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
         (it holds the loss module's target parameters, so it follows the soft updates) sails it."""
         if self.config.explore_actor == "online":
             return super().direction_policy(i)
-        return TensorDictSequential(self._target_actor_copy(), self.noises[i] if len(self.noises) > 1 else self.noise)
+        return TensorDictSequential(self._target_actor_copy(), self.direction_noise(i))
 
     def _target_actor_copy(self):
         if self._target_actor is None:
