@@ -3,16 +3,18 @@ at known points, and the current's push on the boat in ``USVEnv`` (and its flow 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
 import torch
 
+from usv_torchrl.controllers.observation import flow_sensor
 from usv_torchrl.envs import CURRENT_FIELDS, USVEnv, USVEnvConfig
 from usv_torchrl.envs.currents import CurrentTensors
 from usv_torchrl.envs.kinematics import integrate
 from usv_torchrl.errors import ConfigError
-from usv_torchrl.scenario import Current, Rect, Scenario, Vortex
+from usv_torchrl.scenario import Current, Rect, Scenario, Vessel, Vortex
 
 from conftest import scenario_error
 
@@ -184,6 +186,12 @@ def test_flow_sensor_reads_the_current_in_the_boat_frame():
     # still water reads zero
     still = USVEnv(Scenario(size=(20, 20), start=(2, 10), goal=(19, 19)), batch_size=[1], observe_current=True)
     assert torch.equal(still.reset()["observation"][0, -2:], torch.zeros(2))
+    # the controllers' reader gives it back in m/s, beside a vessel slot layout as well
+    assert torch.allclose(flow_sensor(obs, 2.0), torch.tensor([0.0, -0.3]), atol=1e-7)
+    with_vessel = USVEnv(dataclasses.replace(s, vessels=(Vessel((15.0, 15.0), 180.0, 0.5, 0.4),)), batch_size=[1],
+                         initial_heading=90.0, observe_current=True, max_speed=2.0, k_vessels=2)
+    assert torch.allclose(flow_sensor(with_vessel.reset()["observation"], 2.0)[0], torch.tensor([0.0, -0.3]),
+                          atol=1e-7)
 
 
 def test_a_restored_state_steps_in_the_current_at_its_own_position():

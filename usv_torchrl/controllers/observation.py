@@ -14,10 +14,10 @@ from dataclasses import dataclass
 import torch
 
 from usv_torchrl.envs.colregs import classify_encounter
-from usv_torchrl.envs.usv_env import OBSERVATION_FIELDS, OBSTACLE_FIELDS, VESSEL_FIELDS
+from usv_torchrl.envs.usv_env import CURRENT_FIELDS, OBSERVATION_FIELDS, OBSTACLE_FIELDS, VESSEL_FIELDS
 from usv_torchrl.envs.vessels import closest_approach
 
-__all__ = ["VesselSlots", "observation_size", "vessel_slots"]
+__all__ = ["VesselSlots", "flow_sensor", "observation_size", "vessel_slots"]
 
 _N_OWN, _N_OBS, _N_VES = len(OBSERVATION_FIELDS), len(OBSTACLE_FIELDS), len(VESSEL_FIELDS)
 
@@ -65,3 +65,9 @@ def vessel_slots(obs: torch.Tensor, k: int, k_vessels: int, obs_scale: float, ma
     dcpa, tcpa = closest_approach(offset, relative_velocity)
     reach = torch.where(valid, dcpa - block[..., 4] * obs_scale, 0.0)
     return VesselSlots(offset, relative_velocity, reach, dcpa, tcpa, valid)
+
+
+def flow_sensor(obs: torch.Tensor, max_speed: float) -> torch.Tensor:
+    """``[*B, 2]``: the current at the boat in its frame (m/s), from an observation that ends with the
+    flow sensor (``observe_current``: ``CURRENT_FIELDS``, the layout's last features)."""
+    return obs[..., -len(CURRENT_FIELDS):] * max_speed

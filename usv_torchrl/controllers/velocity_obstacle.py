@@ -59,7 +59,7 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
-from usv_torchrl.controllers.observation import observation_size, vessel_slots
+from usv_torchrl.controllers.observation import flow_sensor, observation_size, vessel_slots
 from usv_torchrl.envs.colregs import Encounter
 from usv_torchrl.envs.geometry import dot2
 from usv_torchrl.envs.kinematics import KinematicLimits
@@ -203,7 +203,7 @@ class VelocityObstaclePolicy(TensorDictModuleBase):
         heading, cand_speed, velocity = self.candidates(speed, obs[..., 1] * lim.max_angular_velocity)
         # the obstacles and the goal see the velocity over ground; the vessels' test needs no change
         # (VesselSlots.velocity is through the boat's water, so the current cancels in w - u)
-        ground = velocity + obs[..., -2:].unsqueeze(-2) * lim.max_speed if self.current_aware else velocity
+        ground = velocity + flow_sensor(obs, lim.max_speed).unsqueeze(-2) if self.current_aware else velocity
 
         # static: obstacle slots and the four edges, as tangent half-planes
         edges = obs[..., 7:15].unflatten(-1, (4, 2)) * s
