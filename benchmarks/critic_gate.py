@@ -11,7 +11,8 @@ tanh(f(s)))``, asks the critic for ``Q(s, a0)`` and ``Q(s, a1)``, and sails ``a1
 "Why the learned part does not drive": where the correction is free, it drives worse). The margin
 ``trained`` (minus infinity) is the residual actor as trained, ``prior`` (infinity) its prior alone.
 Prints, per suite and margin, success, collisions (and those with a vessel), near misses,
-compliance, median path ratio and the share of steps overridden.
+compliance, median path ratio and the share of steps overridden; then, with both ``trained`` and
+``prior`` among the margins, how many maps each of the two solves that the other does not.
 """
 
 from __future__ import annotations
@@ -109,6 +110,7 @@ def main() -> None:
           "| median path ratio | steps overridden |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     pct = lambda x: "-" if x is None else f"{100 * x:.1f}%"  # noqa: E731
+    complements = []
     for name in args.suite or SUITES:
         config = named_suite_config(name)
         if config.get("generator"):
@@ -116,10 +118,12 @@ def main() -> None:
             config["seed"] = config["seed"] if args.seed is None else args.seed
         maps = suite_maps(config)
         suite_options = with_guidance_margin(options, config.get("guidance_margin"))  # as evaluate_suite sails it
+        solved = {}  # margin -> per-map success
         for margin in args.margins:
             env = make_suite_env(maps, suite_options, config.get("max_steps"))
             gate = CriticGatedActor(actor, critic, margin)
-            agg = suite_evaluation(gate, maps, suite_options, env=env, policy_name=f"gate {margin}").aggregate
+            result = suite_evaluation(gate, maps, suite_options, env=env, policy_name=f"gate {margin}")
+            agg, solved[margin] = result.aggregate, [bool(m["success"]) for m in result.per_map]
             ratio = agg["median_path_ratio"]
             print(f"| {name} | {_label(margin)} | {agg['maps']} | {pct(agg['success_rate'])} "
                   f"| {pct(agg['collision_rate'])} | {pct(agg.get('vessel_collision_rate'))} "
@@ -127,6 +131,13 @@ def main() -> None:
                   f"| {pct(agg.get('colregs_compliance_rate'))} "
                   f"| {'-' if ratio is None else f'{ratio:.3f}'} | {gate.overridden / max(gate.steps, 1):.1%} |",
                   flush=True)
+        if -math.inf in solved and math.inf in solved:
+            complements.append((name, solved[-math.inf], solved[math.inf]))
+    for name, trained, prior in complements:  # which maps each of the two solves
+        pairs = list(zip(trained, prior))
+        print(f"{name}: maps solved by both {sum(t and p for t, p in pairs)}, by the trained actor only "
+              f"{sum(t and not p for t, p in pairs)}, by the prior only {sum(p and not t for t, p in pairs)}, "
+              f"by neither {sum(not (t or p) for t, p in pairs)} (of {len(pairs)})")
 
 
 if __name__ == "__main__":
