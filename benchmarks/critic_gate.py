@@ -9,7 +9,9 @@ prior's action ``a0`` (e.g. the VO planner) and the residual actor's ``a1 = clip
 tanh(f(s)))``, asks the critic for ``Q(s, a0)`` and ``Q(s, a1)``, and sails ``a1`` only where
 ``Q(s, a1) - Q(s, a0) > margin``, else ``a0``: the learner decides *when* to override (RESULTS.md,
 "Why the learned part does not drive": where the correction is free, it drives worse). The margin
-``trained`` (minus infinity) is the residual actor as trained, ``prior`` (infinity) its prior alone.
+``trained`` (minus infinity) is the residual actor as trained, ``prior`` (infinity) its prior alone;
+``fallback`` gates by the prior instead of the critic: the correction only at the steps where the
+velocity-obstacle prior found no admissible candidate (it is in its fallback tiers).
 Prints, per suite and margin, success, collisions (and those with a vessel), near misses,
 compliance, median path ratio and the share of steps overridden; then, with both ``trained`` and
 ``prior`` among the margins, how many maps each of the two solves that the other does not.
@@ -59,7 +61,9 @@ class CriticGatedActor(TensorDictModuleBase):
         obs = td.get("observation")
         prior = self.actor.prior_actions(obs).clamp(-1.0, 1.0)
         full = self.actor(TensorDict({"observation": obs}, batch_size=obs.shape[:-1])).get("action").clamp(-1.0, 1.0)
-        if math.isinf(self.margin):
+        if math.isnan(self.margin):  # FALLBACK: where the VO prior found no admissible candidate
+            use = ~self.actor.prior.choose(obs)[2]
+        elif math.isinf(self.margin):
             use = torch.full(obs.shape[:-1], self.margin < 0, dtype=torch.bool)
         else:
             use = self._q(obs, full) - self._q(obs, prior) > self.margin
@@ -86,11 +90,18 @@ def load_run(run_dir: str):
     return actor.eval(), critic.eval(), dict(state["env_options"])
 
 
+#: the margin that gates by the prior itself: the correction only where the velocity-obstacle prior
+#: found no admissible candidate (its fallback tiers), not by the critic
+FALLBACK = math.nan
+
+
 def _margin(text: str) -> float:
-    return {"trained": -math.inf, "prior": math.inf}.get(text) or float(text)
+    return {"trained": -math.inf, "prior": math.inf, "fallback": FALLBACK}.get(text) or float(text)
 
 
 def _label(margin: float) -> str:
+    if math.isnan(margin):
+        return "fallback"
     return "trained" if margin == -math.inf else "prior" if margin == math.inf else f"{margin:g}"
 
 
@@ -99,7 +110,8 @@ def main() -> None:
     parser.add_argument("run_dir")
     parser.add_argument("--suite", action="append", choices=SUITES, help="a suite (repeatable; default all)")
     parser.add_argument("--margins", type=_margin, nargs="+", default=[-math.inf, 0.0, 0.5, 1.0, math.inf],
-                        help="Q margins: numbers, 'trained' (-inf: always the residual actor), 'prior' (inf)")
+                        help="Q margins: numbers, 'trained' (-inf: always the residual actor), 'prior' (inf), "
+                             "'fallback' (where the VO prior has no admissible candidate)")
     parser.add_argument("--maps", type=int, default=None, help="first N maps of a generated suite")
     parser.add_argument("--seed", type=int, default=None, help="a generated suite's maps from this seed")
     args = parser.parse_args()

@@ -50,6 +50,20 @@ def test_the_gate_overrides_where_the_value_gained_exceeds_the_margin(margin, ch
     assert (gate.steps, gate.overridden) == (3, sum(chosen))
 
 
+def test_the_fallback_gate_corrects_only_where_the_prior_found_no_admissible_candidate():
+    class Prior:
+        def choose(self, obs):  # admissible where the second feature is positive
+            return None, None, obs[..., 1] > 0
+
+    actor = _Residual()
+    actor.prior = Prior()
+    obs = torch.tensor([[0.3, 1.0], [0.3, -1.0]])
+    gate = critic_gate.CriticGatedActor(actor, _CRITIC, critic_gate.FALLBACK)
+    action = gate(TensorDict({"observation": obs}, [2]))["action"]
+    torch.testing.assert_close(action, torch.tensor([[0.1, 0.1], [0.4, 0.4]]))
+    assert (gate.steps, gate.overridden) == (2, 1) and critic_gate._label(critic_gate._margin("fallback")) == "fallback"
+
+
 def test_the_gate_clips_both_actions_to_the_bounds():
     obs = torch.tensor([[5.0, 0.0]])  # prior + 5: beyond the action bounds
     action = critic_gate.CriticGatedActor(_Residual(), _CRITIC, -math.inf)(TensorDict({"observation": obs}, [1]))
