@@ -13,8 +13,9 @@ tanh(f(s)))``, asks the critic for ``Q(s, a0)`` and ``Q(s, a1)``, and sails ``a1
 ``fallback`` gates by the prior instead of the critic: the correction only at the steps where the
 velocity-obstacle prior found no admissible candidate (it is in its fallback tiers).
 Prints, per suite and margin, success, collisions (and those with a vessel), near misses,
-compliance, median path ratio and the share of steps overridden; then, with both ``trained`` and
-``prior`` among the margins, how many maps each of the two solves that the other does not.
+compliance, median path ratio and the share of steps overridden; then, with ``prior`` among the
+margins, the critic's values along the prior's own steps (their scale, for the margins), and with
+``trained`` too, how many maps each of the two solves that the other does not.
 """
 
 from __future__ import annotations
@@ -52,6 +53,7 @@ class CriticGatedActor(TensorDictModuleBase):
         super().__init__()
         self.actor, self.critic, self.margin = actor, critic, float(margin)
         self.steps = self.overridden = 0
+        self.values: list[torch.Tensor] = []  # Q(s, a0) and the gain Q(s, a1) - Q(s, a0) of each step, [B, 2]
 
     def _q(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         td = TensorDict({"observation": obs, "action": action}, batch_size=obs.shape[:-1])
@@ -61,12 +63,15 @@ class CriticGatedActor(TensorDictModuleBase):
         obs = td.get("observation")
         prior = self.actor.prior_actions(obs).clamp(-1.0, 1.0)
         full = self.actor(TensorDict({"observation": obs}, batch_size=obs.shape[:-1])).get("action").clamp(-1.0, 1.0)
+        q_prior = self._q(obs, prior)
+        gain = self._q(obs, full) - q_prior
+        self.values.append(torch.stack((q_prior, gain), -1).reshape(-1, 2))
         if math.isnan(self.margin):  # FALLBACK: where the VO prior found no admissible candidate
             use = ~self.actor.prior.choose(obs)[2]
         elif math.isinf(self.margin):
             use = torch.full(obs.shape[:-1], self.margin < 0, dtype=torch.bool)
         else:
-            use = self._q(obs, full) - self._q(obs, prior) > self.margin
+            use = gain > self.margin
         self.steps += use.numel()
         self.overridden += int(use.sum())
         td.set("action", torch.where(use.unsqueeze(-1), full, prior))
@@ -122,7 +127,7 @@ def main() -> None:
           "| median path ratio | steps overridden |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     pct = lambda x: "-" if x is None else f"{100 * x:.1f}%"  # noqa: E731
-    complements = []
+    complements, scales = [], []
     for name in args.suite or SUITES:
         config = named_suite_config(name)
         if config.get("generator"):
@@ -143,8 +148,17 @@ def main() -> None:
                   f"| {pct(agg.get('colregs_compliance_rate'))} "
                   f"| {'-' if ratio is None else f'{ratio:.3f}'} | {gate.overridden / max(gate.steps, 1):.1%} |",
                   flush=True)
+            if margin == math.inf:  # the critic's values along the prior's own trajectories
+                values = torch.cat(gate.values)
+                q = values[:, 0].quantile(torch.tensor([0.05, 0.5, 0.95])).tolist()
+                g = values[:, 1].quantile(torch.tensor([0.5, 0.9, 0.99])).tolist()
+                scales.append(f"{name}: along the prior's steps Q(s, a0) {q[0]:.1f} / {q[1]:.1f} / {q[2]:.1f} "
+                              f"(5th / 50th / 95th percentile), the gain Q(s, a1) - Q(s, a0) {g[0]:.2f} / "
+                              f"{g[1]:.2f} / {g[2]:.2f} (50th / 90th / 99th)")
         if -math.inf in solved and math.inf in solved:
             complements.append((name, solved[-math.inf], solved[math.inf]))
+    for line in scales:
+        print(line)
     for name, trained, prior in complements:  # which maps each of the two solves
         pairs = list(zip(trained, prior))
         print(f"{name}: maps solved by both {sum(t and p for t, p in pairs)}, by the trained actor only "
