@@ -11,7 +11,9 @@ tanh(f(s)))``, asks the critic for ``Q(s, a0)`` and ``Q(s, a1)``, and sails ``a1
 "Why the learned part does not drive": where the correction is free, it drives worse). The margin
 ``trained`` (minus infinity) is the residual actor as trained, ``prior`` (infinity) its prior alone;
 ``fallback`` gates by the prior instead of the critic: the correction only at the steps where the
-velocity-obstacle prior found no admissible candidate (it is in its fallback tiers).
+velocity-obstacle prior found no admissible candidate (it is in its fallback tiers). ``--critics
+RUN ...`` adds the critics of other runs (other seeds): the gain is then the smallest of all the
+critics' (pessimism over an ensemble, against one critic's confident errors).
 Prints, per suite and margin, success, collisions (and those with a vessel), near misses,
 compliance, median path ratio and the share of steps overridden; then, with ``prior`` among the
 margins, the critic's values along the prior's own steps (their scale, for the margins), and with
@@ -23,6 +25,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 import torch
@@ -49,15 +52,16 @@ class CriticGatedActor(TensorDictModuleBase):
     in_keys = ["observation"]
     out_keys = ["action"]
 
-    def __init__(self, actor, critic, margin: float) -> None:
+    def __init__(self, actor, critic, margin: float, others: Sequence = ()) -> None:
         super().__init__()
         self.actor, self.critic, self.margin = actor, critic, float(margin)
+        self.others = list(others)  # critics of other runs: the gain is the smallest of all (pessimism)
         self.steps = self.overridden = 0
         self.values: list[torch.Tensor] = []  # Q(s, a0) and the gain Q(s, a1) - Q(s, a0) of each step, [B, 2]
 
-    def _q(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+    def _q(self, obs: torch.Tensor, action: torch.Tensor, critic=None) -> torch.Tensor:
         td = TensorDict({"observation": obs, "action": action}, batch_size=obs.shape[:-1])
-        return self.critic(td).get("state_action_value").squeeze(-1)
+        return (self.critic if critic is None else critic)(td).get("state_action_value").squeeze(-1)
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         obs = td.get("observation")
@@ -65,6 +69,8 @@ class CriticGatedActor(TensorDictModuleBase):
         full = self.actor(TensorDict({"observation": obs}, batch_size=obs.shape[:-1])).get("action").clamp(-1.0, 1.0)
         q_prior = self._q(obs, prior)
         gain = self._q(obs, full) - q_prior
+        for other in self.others:
+            gain = torch.minimum(gain, self._q(obs, full, other) - self._q(obs, prior, other))
         self.values.append(torch.stack((q_prior, gain), -1).reshape(-1, 2))
         if math.isnan(self.margin):  # FALLBACK: where the VO prior found no admissible candidate
             use = ~self.actor.prior.choose(obs)[2]
@@ -117,12 +123,15 @@ def main() -> None:
     parser.add_argument("--margins", type=_margin, nargs="+", default=[-math.inf, 0.0, 0.5, 1.0, math.inf],
                         help="Q margins: numbers, 'trained' (-inf: always the residual actor), 'prior' (inf), "
                              "'fallback' (where the VO prior has no admissible candidate)")
+    parser.add_argument("--critics", nargs="+", default=[], metavar="RUN_DIR",
+                        help="other runs whose critics vote too: the smallest gain of all decides")
     parser.add_argument("--maps", type=int, default=None, help="first N maps of a generated suite")
     parser.add_argument("--seed", type=int, default=None, help="a generated suite's maps from this seed")
     args = parser.parse_args()
     torch.set_num_threads(1)
     torch.set_grad_enabled(False)
     actor, critic, options = load_run(args.run_dir)
+    others = [load_run(run)[1] for run in args.critics]
     print("| suite | margin | maps | success | collision | of which with a vessel | near miss | COLREG compliant "
           "| median path ratio | steps overridden |")
     print("|---|---|---|---|---|---|---|---|---|---|")
@@ -138,7 +147,7 @@ def main() -> None:
         solved = {}  # margin -> per-map success
         for margin in args.margins:
             env = make_suite_env(maps, suite_options, config.get("max_steps"))
-            gate = CriticGatedActor(actor, critic, margin)
+            gate = CriticGatedActor(actor, critic, margin, others)
             result = suite_evaluation(gate, maps, suite_options, env=env, policy_name=f"gate {margin}")
             agg, solved[margin] = result.aggregate, [bool(m["success"]) for m in result.per_map]
             ratio = agg["median_path_ratio"]

@@ -64,6 +64,16 @@ def test_the_fallback_gate_corrects_only_where_the_prior_found_no_admissible_can
     assert (gate.steps, gate.overridden) == (2, 1) and critic_gate._label(critic_gate._margin("fallback")) == "fallback"
 
 
+def test_other_critics_veto_with_the_smallest_gain():
+    # a second critic that values the correction negatively on row 0: there the gate keeps the prior
+    veto = TensorDictModule(lambda obs, a: (a.sum(-1, keepdim=True) - 0.2) * torch.where(obs[..., :1] > 0.15, 1, -1),
+                            ["observation", "action"], ["state_action_value"])
+    obs = torch.tensor([[0.1, 7.0], [0.4, 7.0]])  # own critic's gains 0.2, 0.8; the other's -0.2, 0.8
+    gate = critic_gate.CriticGatedActor(_Residual(), _CRITIC, 0.0, others=[veto])
+    action = gate(TensorDict({"observation": obs}, [2]))["action"]
+    torch.testing.assert_close(action, torch.tensor([[0.1, 0.1], [0.5, 0.5]]))
+
+
 def test_the_gate_clips_both_actions_to_the_bounds():
     obs = torch.tensor([[5.0, 0.0]])  # prior + 5: beyond the action bounds
     action = critic_gate.CriticGatedActor(_Residual(), _CRITIC, -math.inf)(TensorDict({"observation": obs}, [1]))
