@@ -37,6 +37,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from usv_torchrl.agents.networks import build_ddpg_agent  # noqa: E402
+from usv_torchrl.agents.residual import PRIOR_KEY  # noqa: E402
 from usv_torchrl.algorithms.ddpg import DDPGAlgoConfig, configured_residual_actor  # noqa: E402
 from usv_torchrl.algorithms.loss import build_loss_module  # noqa: E402
 from usv_torchrl.evaluate import load_actor, with_guidance_margin  # noqa: E402
@@ -65,8 +66,12 @@ class CriticGatedActor(TensorDictModuleBase):
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         obs = td.get("observation")
-        prior = self.actor.prior_actions(obs).clamp(-1.0, 1.0)
-        full = self.actor(TensorDict({"observation": obs}, batch_size=obs.shape[:-1])).get("action").clamp(-1.0, 1.0)
+        raw_prior = self.actor.prior_actions(obs)
+        prior = raw_prior.clamp(-1.0, 1.0)
+        # the residual actor reads the prior's action where the batch holds it (cache_prior's key):
+        # the planner runs once per step, not twice
+        full = self.actor(TensorDict({"observation": obs, PRIOR_KEY: raw_prior}, batch_size=obs.shape[:-1]))
+        full = full.get("action").clamp(-1.0, 1.0)
         q_prior = self._q(obs, prior)
         gain = self._q(obs, full) - q_prior
         for other in self.others:

@@ -6,8 +6,9 @@
 # traffic baselines, and as the residual actor's prior the velocity-obstacle planner over ground
 # (the vo_current baseline: vo with the flow sensor's current added to its candidates' velocities,
 # the best classical planner on traffic + currents; vo itself until 2026-12-23, RESULTS.md)
-# instead of the moving potential field. The prior is computed once per stored transition (algo.residual.cache_prior), not twice
-# in every update. Run: python -m usv_torchrl.train +experiment=generalist_water
+# instead of the moving potential field. The prior is computed once per stored transition
+# (algo.residual.cache_prior), not twice in every update.
+# Run: python -m usv_torchrl.train +experiment=generalist_water
 defaults:
   - generalist_traffic
   - _self_
