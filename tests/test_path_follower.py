@@ -114,10 +114,11 @@ def test_demonstrations_split_over_the_collectors_by_demo_split():
     assert frames(None) == [32, 32]  # equal shares: 8 steps of 4 boats each
     assert frames([1, 3]) == [16, 48]  # shares are normalised: a quarter and three quarters
     assert frames([0.5, 1.0]) == [20, 40]  # 64/3 = 21 and 2*64/3 = 42 frames, whole steps of 4 boats
-    for bad in ([1.0], [1.0, -1.0], [0.0, 0.0]):
+    for bad in ([1.0], [1.0, -1.0], [0.0, 0.0], [float("nan"), 1.0]):
+        # refused when the run is built, before any demonstration is sailed
         with pytest.raises(ValueError, match=r"algo.imitation.demo_split must be 2 shares >= 0 \(one per "
                                              r"collector: origin, goal\) with a positive sum, got "):
-            frames(bad)
+            Demonstrator(ImitationConfig(demo_frames=64, demo_split=bad), envs)
 
 
 def test_pure_behaviour_cloning_loss_is_the_squared_action_error():

@@ -107,3 +107,62 @@ def test_traffic_section_errors_name_the_file_and_field():
             generator_config({"generator": {"n_maps": 2, "traffic": traffic}}, source="conf/scenario/random.yaml")
         assert (info.value.source, info.value.field) == ("conf/scenario/random.yaml", field)
         assert problem in info.value.problem
+
+
+# --------------------------------------------------------------------------------------
+# a pool enriched with the maps a planner fails (generator.failure_maps)
+# --------------------------------------------------------------------------------------
+
+FAILURE_POOL = ["scenario=random", "scenario.generator.n_maps=4", "scenario.generator.n_obstacles=[10,20]",
+                "scenario.generator.traffic={n_vessels:[2,8]}", "eval.suite_maps=2"]
+
+
+def test_failure_maps_fill_their_share_of_the_pool_with_maps_the_planner_fails():
+    from usv_torchrl.config import env_options
+    from usv_torchrl.training.factories import load_config, load_map_pool
+    from usv_torchrl.training.map_pool import planner_failed
+
+    cfg = load_config(overrides=[*FAILURE_POOL, "+scenario.generator.failure_maps={policy: vo, max_candidates: 120}"])
+    pool, _, gen = load_map_pool(cfg)
+    assert gen.failure_map_options() == {"policy": "vo", "share": 0.5, "max_candidates": 120}
+    failures = [s for s in pool if s.name.startswith("random_failure")]
+    ordinary = [s for s in pool if not s.name.startswith("random_failure")]
+    assert len(pool) == 4 and len(failures) == 2
+    # the planner fails every failure map as a suite sails it, and the rest are the plain pool's first maps
+    assert planner_failed("vo", failures, env_options(cfg.env)) == [True, True]
+    plain, _, _ = load_map_pool(load_config(overrides=FAILURE_POOL))
+    assert sorted(s.name for s in ordinary) == sorted(s.name for s in plain)[:2]
+    assert {s.name: s for s in plain}[ordinary[0].name] == ordinary[0]
+    again, _, _ = load_map_pool(cfg)
+    assert again == pool
+
+
+def test_failure_maps_that_cannot_be_found_name_the_field():
+    from usv_torchrl.errors import ConfigError
+    from usv_torchrl.training.factories import load_config, load_map_pool
+    from usv_torchrl.training.map_pool import generator_config, map_pool
+
+    cfg = load_config(overrides=[*FAILURE_POOL, "+scenario.generator.failure_maps={share: 1.0, max_candidates: 3}"])
+    with pytest.raises(ScenarioError) as info:
+        load_map_pool(cfg)
+    assert (info.value.source, info.value.field) == ("conf/scenario/random.yaml", "generator.failure_maps")
+    assert "of 3 candidate maps, fewer than the 4 wanted" in info.value.problem
+    gen = generator_config({"generator": {"n_maps": 2, "failure_maps": {}}})
+    with pytest.raises(ConfigError, match="needs the run's env options"):
+        map_pool(gen)
+
+
+def test_failure_maps_section_errors_name_the_file_and_field():
+    from usv_torchrl.training.map_pool import generator_config
+
+    for section, field, problem in (
+            ({"polcy": "vo"}, "generator.failure_maps.polcy", "unknown key"),
+            ([1], "generator.failure_maps", "must be a mapping"),
+            ({"policy": "apf"}, "generator.failure_maps.policy", "must be one of"),
+            ({"share": 0.0}, "generator.failure_maps.share", "must lie in (0, 1]"),
+            ({"share": 1.5}, "generator.failure_maps.share", "must lie in (0, 1]"),
+            ({"max_candidates": 0}, "generator.failure_maps.max_candidates", "positive int")):
+        with pytest.raises(ScenarioError) as info:
+            generator_config({"generator": {"n_maps": 2, "failure_maps": section}}, source="conf/scenario/random.yaml")
+        assert (info.value.source, info.value.field) == ("conf/scenario/random.yaml", field)
+        assert problem in info.value.problem

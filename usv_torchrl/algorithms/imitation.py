@@ -76,11 +76,24 @@ class NoisyExpert(TensorDictModuleBase):
         return td
 
 
+def demo_shares(split, n_collectors: int) -> list[float]:
+    """Each collector's share of the demonstrations (``algo.imitation.demo_split``, normalised; None:
+    equal shares). ``ConfigError`` unless ``split`` has one share >= 0 per collector, summing above 0."""
+    if split is None:
+        return [1.0 / n_collectors] * n_collectors
+    shares = [float(x) for x in split]
+    if len(shares) != n_collectors or any(not x >= 0 for x in shares) or not sum(shares) > 0:
+        raise ConfigError(f"algo.imitation.demo_split must be {n_collectors} shares >= 0 (one per "
+                          f"collector: origin, goal) with a positive sum, got {list(split)!r}")
+    return [x / sum(shares) for x in shares]
+
+
 class Demonstrator:
     """The planner + tracker of a run's training maps: labels states, and sails demonstrations."""
 
     def __init__(self, imitation_cfg: ImitationConfig, envs: list[USVEnv]) -> None:
         self.cfg = imitation_cfg
+        self.shares = demo_shares(imitation_cfg.demo_split, len(envs))  # checked before any planning
         # Every env of a run holds the same maps (one pool): plan them once.
         self.paths = planned_paths(envs[0].scenarios, margin=float(imitation_cfg.margin))
 
@@ -93,15 +106,7 @@ class Demonstrator:
         """About ``frames`` demonstrator transitions (split over the envs' directions): one ``[N, T]``
         rollout per env, as a collector yields it (so the buffer stores them as it stores collected ones)."""
         out = []
-        split = self.cfg.demo_split
-        if split is None:
-            shares = [1.0 / len(envs)] * len(envs)
-        else:
-            shares = [float(x) for x in split]
-            if len(shares) != len(envs) or any(x < 0 for x in shares) or sum(shares) <= 0:
-                raise ConfigError(f"algo.imitation.demo_split must be {len(envs)} shares >= 0 (one per "
-                                  f"collector: origin, goal) with a positive sum, got {list(split)!r}")
-            shares = [x / sum(shares) for x in shares]
+        shares = demo_shares(self.cfg.demo_split, len(envs))
         for i, env in enumerate(envs):
             per_env = max(1, int(int(frames) * shares[i]))
             # A separate env instance: the collectors' envs (and their carried observations) stay as they are.

@@ -25,8 +25,8 @@ from typing import Any, Sequence
 import numpy as np
 import torch
 import yaml
-from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from usv_torchrl.envs.first_episode import first_done_step, make_suite_env, suite_env_options, suite_rollout
 from usv_torchrl.envs.usv_env import USVEnv
 from usv_torchrl.evaluation.encounters import episode_encounters
 from usv_torchrl.evaluation.greedy import clearance_function
@@ -49,6 +49,7 @@ __all__ = [
     "suite_env_options",
     "make_suite_env",
     "suite_evaluation",
+    "suite_rollout",
     "reference_suite",
     "aggregate_metrics",
     "traffic_aggregate",
@@ -233,61 +234,6 @@ def load_scenario_dir(path: str | Path) -> list[Scenario]:
 # ----------------------------------------------------------------------------------------------
 
 
-def suite_env_options(env_options: dict[str, Any], max_steps: int | None = None) -> dict[str, Any]:
-    """``env_options`` with the suite's fixed settings: one boat per map, start -> goal, facing it."""
-    options = dict(env_options)
-    # Zero-shot planning from a fixed, reproducible initial state: no random heading, no map
-    # resampling, every boat on its own map.
-    options.update(direction="forward", map_sampling="fixed", initial_heading="goal",
-                   initial_heading_noise_deg=0.0)
-    if max_steps is not None:
-        options["max_steps"] = int(max_steps)
-    return options
-
-
-def make_suite_env(
-    scenarios: Sequence[Scenario], env_options: dict[str, Any], max_steps: int | None = None,
-    device: str | torch.device = "cpu",
-) -> USVEnv:
-    """The batched env of a suite: boat ``i`` on ``scenarios[i]`` (see :func:`suite_env_options`)."""
-    scenarios = list(scenarios)
-    if not scenarios:
-        raise ValueError("an evaluation suite needs at least one scenario")
-    options = suite_env_options(env_options, max_steps)
-    return USVEnv(scenarios, batch_size=[len(scenarios)], device=device, **options)
-
-
-def first_done_step(td) -> torch.Tensor:
-    """``[N]``: the step at which each boat's first episode of rollout ``td`` (``[N, T]``) ended
-    (the last step if it never did); later steps belong to episodes after an auto-reset."""
-    done = td.get(("next", "done"))[..., 0].cpu()  # [N, T]
-    n, t = done.shape
-    return torch.where(done.any(1), done.int().argmax(1), torch.full((n,), t - 1))
-
-
-def _first_episode(td) -> dict[str, np.ndarray]:
-    """Per boat: index of its first done step, outcome flags, and heading-change jitter (vectorised)."""
-    nxt = td.get("next")
-    first = first_done_step(td)
-    n, t = first.shape[0], nxt.batch_size[1]
-    rows = torch.arange(n)
-    success = nxt.get("success")[..., 0].cpu()[rows, first]
-    collision = nxt.get("collision")[..., 0].cpu()[rows, first] & ~success
-    dpsi = nxt.get("heading_change")[..., 0].cpu().double().abs()  # [N, T] rad
-    within = torch.arange(t).unsqueeze(0) <= first.unsqueeze(1)
-    steps = first + 1
-    mean_dpsi = torch.where(within, dpsi, 0.0).sum(1) / steps
-    max_dpsi = torch.where(within, dpsi, 0.0).amax(1)
-    return {
-        "last": first.numpy(),
-        "success": success.numpy(),
-        "collision": collision.numpy(),
-        "mean_dpsi_deg": np.degrees(mean_dpsi.numpy()),
-        "max_dpsi_deg": np.degrees(max_dpsi.numpy()),
-        "positions": nxt.get("position").cpu().double().numpy(),  # [N, T, 2]
-    }
-
-
 def still_water(scenario: Scenario) -> Scenario:
     """``scenario`` without vessels and current: what the reference planner reads, so that its cache
     serves a map with and without traffic alike."""
@@ -344,10 +290,7 @@ def suite_evaluation(
             f"give {env.observation_dim} (k_nearest={env.config.k_nearest}); a policy trained with "
             "k_nearest='all' only fits maps with its training map's obstacle count"
         )
-    env.set_seed(0)
-    with set_exploration_type(ExplorationType.DETERMINISTIC):
-        td = env.rollout(env.config.max_steps, policy, break_when_any_done=False, break_when_all_done=True)
-    ep = _first_episode(td)
+    td, ep = suite_rollout(policy, env)
 
     per_map, trajectories = [], []
     for i, s in enumerate(scenarios):  # post-processing only: planner and clearance per map

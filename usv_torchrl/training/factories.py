@@ -85,7 +85,7 @@ def load_map_pool(cfg: DictConfig):
     if generated is None:
         return None
     gen, name = generated
-    return map_pool(gen, name=name), load_validation_maps(cfg), gen
+    return map_pool(gen, name=name, env_options=env_options(cfg.env)), load_validation_maps(cfg), gen
 
 
 def load_validation_maps(cfg: DictConfig):

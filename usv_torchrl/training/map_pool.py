@@ -17,14 +17,27 @@ meets its map's traffic at every reset. A ``current`` sub-section (the keyword a
 ``usv_torchrl.scenario.random_current``) gives every map a seeded current the same way (vortices on
 the straight line start -> goal, the generator's default track: the pool's maps are not planned
 for it), so that a policy can train among the flows of the currents suite.
+
+A ``failure_maps`` sub-section (``{policy: vo_current, share: 0.5}``) fills ``share`` of the pool
+with maps that a traffic baseline (``usv_torchrl.controllers.traffic``) fails: further maps of
+the same distribution, each sailed by the planner as a suite sails it (start -> goal, facing the
+goal, the run's env options), kept where it collides or times out. A learned correction on top of
+that planner (the residual actor's prior) then trains where the prior needs one, not only where
+it already succeeds.
 """
 
 from __future__ import annotations
 
+import logging
 import math
+import numbers
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
+import torch
+
+from usv_torchrl.controllers.traffic import TRAFFIC_BUILTINS, traffic_env_options, traffic_policy
+from usv_torchrl.envs.first_episode import make_suite_env, suite_rollout
 from usv_torchrl.errors import ConfigError
 from usv_torchrl.scenario import Scenario, ScenarioError
 from usv_torchrl.scenario.currents import CURRENT_SEED_TAG, random_current
@@ -33,14 +46,23 @@ from usv_torchrl.scenario.ranges import section_keys
 from usv_torchrl.scenario.traffic import TRAFFIC_SEED_TAG, random_traffic
 
 __all__ = ["GeneratorConfig", "is_generated", "generator_config", "map_pool", "validation_maps",
-           "curriculum_limit"]
+           "curriculum_limit", "failure_maps", "planner_failed"]
 
 #: Offset between the pool's seed and the held-out maps' seed (any fixed value works: maps from
 #: different SeedSequence roots are independent draws).
 VALIDATION_SEED_OFFSET = 1_000_003
+#: Offset between the pool's seed and the seed of the first batch of candidates for ``failure_maps``
+#: (batch ``j`` uses the seed plus ``j``).
+FAILURE_SEED_OFFSET = 2_000_003
+#: Candidates sailed at once when searching for ``failure_maps``.
+FAILURE_BATCH = 1000
 #: Keys of the ``traffic`` and ``current`` sub-sections: the keyword arguments of their generators.
 TRAFFIC_KEYS = section_keys(random_traffic)
 CURRENT_KEYS = section_keys(random_current)
+#: Keys of the ``failure_maps`` sub-section and their defaults.
+FAILURE_MAP_DEFAULTS = {"policy": "vo_current", "share": 0.5, "max_candidates": 20000}
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -61,10 +83,11 @@ class GeneratorConfig:
     min_passage: float = 0.0  # a route through gaps at least this wide (m); 0: any route
     traffic: Any = None  # None: no vessels; else random_traffic's keyword arguments (TRAFFIC_KEYS)
     current: Any = None  # None: still water; else random_current's keyword arguments (CURRENT_KEYS)
+    failure_maps: Any = None  # None: off; else {policy, share, max_candidates} (FAILURE_MAP_DEFAULTS)
 
     def generator_kwargs(self) -> dict[str, Any]:
         d = asdict(self)
-        d.pop("n_maps"), d.pop("seed"), d.pop("traffic"), d.pop("current")
+        d.pop("n_maps"), d.pop("seed"), d.pop("traffic"), d.pop("current"), d.pop("failure_maps")
         d["size"] = tuple(d["size"])
         d["n_obstacles"] = tuple(d["n_obstacles"])
         d["kinds"] = tuple(d["kinds"])
@@ -80,6 +103,10 @@ class GeneratorConfig:
 
     def current_kwargs(self) -> dict[str, Any]:
         return _tuples(self.current)
+
+    def failure_map_options(self) -> dict[str, Any]:
+        """``failure_maps`` with its defaults filled in (``{}`` when off)."""
+        return {} if self.failure_maps is None else {**FAILURE_MAP_DEFAULTS, **self.failure_maps}
 
 
 def _tuples(section: dict | None) -> dict[str, Any]:
@@ -126,7 +153,33 @@ def generator_config(scenario_cfg: dict, source: str = "conf/scenario/random.yam
         raise ScenarioError(str(e), source=source, field="generator") from e
     for key, allowed in (("traffic", TRAFFIC_KEYS), ("current", CURRENT_KEYS)):
         _check_section(cfg, key, allowed, source)
+    _check_failure_maps(cfg, source)
     return cfg
+
+
+def _check_failure_maps(cfg: GeneratorConfig, source: str) -> None:
+    """``generator.failure_maps``: a mapping of ``FAILURE_MAP_DEFAULTS``' keys with valid values."""
+    value = cfg.failure_maps
+    if value is None:
+        return
+    field_name = "generator.failure_maps"
+    if not isinstance(value, dict):
+        raise ScenarioError(f"must be a mapping (or null), got {value!r}", source=source, field=field_name)
+    unknown = sorted(set(value) - set(FAILURE_MAP_DEFAULTS))
+    if unknown:
+        raise ScenarioError(f"unknown key(s) {unknown}; known: {list(FAILURE_MAP_DEFAULTS)}", source=source,
+                            field=f"{field_name}.{unknown[0]}")
+    options = cfg.failure_map_options()
+    if options["policy"] not in TRAFFIC_BUILTINS:
+        raise ScenarioError(f"must be one of {list(TRAFFIC_BUILTINS)}, got {options['policy']!r}", source=source,
+                            field=f"{field_name}.policy")
+    share = options["share"]
+    if isinstance(share, bool) or not isinstance(share, numbers.Real) or not 0.0 < share <= 1.0:
+        raise ScenarioError(f"must lie in (0, 1], got {share!r}", source=source, field=f"{field_name}.share")
+    most = options["max_candidates"]
+    if isinstance(most, bool) or not isinstance(most, int) or most < 1:
+        raise ScenarioError(f"must be a positive int, got {most!r}", source=source,
+                            field=f"{field_name}.max_candidates")
 
 
 def _check_section(cfg: GeneratorConfig, key: str, allowed: tuple[str, ...], source: str) -> None:
@@ -150,11 +203,55 @@ def _check_section(cfg: GeneratorConfig, key: str, allowed: tuple[str, ...], sou
         raise ScenarioError(str(e), source=source, field=field_name) from e
 
 
-def map_pool(cfg: GeneratorConfig, name: str = "random") -> list[Scenario]:
-    """``cfg.n_maps`` solvable maps, ordered by obstacle count (ties: generation order)."""
-    maps = random_scenarios(cfg.n_maps, seed=cfg.seed, name=name, **cfg.generator_kwargs())
+def map_pool(cfg: GeneratorConfig, name: str = "random", env_options: dict[str, Any] | None = None) -> list[Scenario]:
+    """``cfg.n_maps`` solvable maps, ordered by obstacle count (ties: generation order).
+
+    With ``cfg.failure_maps``, ``env_options`` (the run's ``USVEnv`` options) are those the planner
+    sails the candidates with (:func:`failure_maps`)."""
+    n_failures = round(cfg.failure_map_options().get("share", 0.0) * cfg.n_maps)
+    maps = random_scenarios(cfg.n_maps - n_failures, seed=cfg.seed, name=name, **cfg.generator_kwargs())
     maps = _with_water(cfg, maps, cfg.seed)
+    if n_failures:
+        if env_options is None:
+            raise ConfigError("generator.failure_maps needs the run's env options (map_pool(..., env_options=))")
+        maps += failure_maps(cfg, n_failures, env_options, name=f"{name}_failure",
+                             source=f"conf/scenario/{name}.yaml")
     return sorted(maps, key=lambda s: len(s.obstacles))  # sorted() is stable
+
+
+@torch.no_grad()
+def planner_failed(policy_name: str, maps: list[Scenario], env_options: dict[str, Any]) -> list[bool]:
+    """Whether traffic baseline ``policy_name`` fails each of ``maps`` (collides or times out),
+    sailed as a suite sails them (``usv_torchrl.envs.first_episode``) with ``env_options`` plus the
+    options the planner needs (``traffic_env_options``)."""
+    env = make_suite_env(maps, traffic_env_options(policy_name, env_options))
+    _, episode = suite_rollout(traffic_policy(policy_name, env), env)
+    return [not bool(ok) for ok in episode["success"]]
+
+
+def failure_maps(cfg: GeneratorConfig, n: int, env_options: dict[str, Any], name: str = "failure",
+                 source: str = "conf/scenario/random.yaml") -> list[Scenario]:
+    """``n`` maps of ``cfg``'s distribution that ``cfg.failure_maps.policy`` fails (see
+    :func:`planner_failed`), searched in batches of ``FAILURE_BATCH`` candidates (batch ``j`` from
+    seed ``cfg.seed + FAILURE_SEED_OFFSET + j``, apart from the pool's and the held-out maps').
+    Raises ``ScenarioError`` (field ``generator.failure_maps``) when ``max_candidates`` give fewer."""
+    options = cfg.failure_map_options()
+    policy, most = options["policy"], int(options["max_candidates"])
+    found: list[Scenario] = []
+    tried, batch = 0, 0
+    while len(found) < n and tried < most:
+        size = min(FAILURE_BATCH, most - tried)
+        seed = cfg.seed + FAILURE_SEED_OFFSET + batch
+        candidates = _with_water(cfg, random_scenarios(size, seed=seed, name=f"{name}{batch}",
+                                                       **cfg.generator_kwargs()), seed)
+        found += [s for s, failed in zip(candidates, planner_failed(policy, candidates, env_options)) if failed]
+        tried, batch = tried + size, batch + 1
+        log.info("failure maps: %s fails %d of %d candidates so far (%d wanted)", policy, len(found), tried, n)
+    if len(found) < n:
+        raise ScenarioError(f"{policy} failed {len(found)} of {tried} candidate maps, fewer than the {n} "
+                            f"wanted (share x n_maps); raise max_candidates or lower share",
+                            source=source, field="generator.failure_maps")
+    return found[:n]
 
 
 def validation_maps(cfg: GeneratorConfig, n: int, name: str = "heldout") -> list[Scenario]:
