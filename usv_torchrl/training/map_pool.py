@@ -157,18 +157,24 @@ def generator_config(scenario_cfg: dict, source: str = "conf/scenario/random.yam
     return cfg
 
 
-def _check_failure_maps(cfg: GeneratorConfig, source: str) -> None:
-    """``generator.failure_maps``: a mapping of ``FAILURE_MAP_DEFAULTS``' keys with valid values."""
-    value = cfg.failure_maps
+def _known_mapping(value: Any, allowed: tuple[str, ...], field_name: str, source: str) -> bool:
+    """Whether sub-section ``value`` is on (None: off); ``ScenarioError`` unless a mapping of ``allowed`` keys."""
     if value is None:
-        return
-    field_name = "generator.failure_maps"
+        return False
     if not isinstance(value, dict):
         raise ScenarioError(f"must be a mapping (or null), got {value!r}", source=source, field=field_name)
-    unknown = sorted(set(value) - set(FAILURE_MAP_DEFAULTS))
+    unknown = sorted(set(value) - set(allowed))
     if unknown:
-        raise ScenarioError(f"unknown key(s) {unknown}; known: {list(FAILURE_MAP_DEFAULTS)}", source=source,
+        raise ScenarioError(f"unknown key(s) {unknown}; known: {list(allowed)}", source=source,
                             field=f"{field_name}.{unknown[0]}")
+    return True
+
+
+def _check_failure_maps(cfg: GeneratorConfig, source: str) -> None:
+    """``generator.failure_maps``: a mapping of ``FAILURE_MAP_DEFAULTS``' keys with valid values."""
+    field_name = "generator.failure_maps"
+    if not _known_mapping(cfg.failure_maps, tuple(FAILURE_MAP_DEFAULTS), field_name, source):
+        return
     options = cfg.failure_map_options()
     if options["policy"] not in TRAFFIC_BUILTINS:
         raise ScenarioError(f"must be one of {list(TRAFFIC_BUILTINS)}, got {options['policy']!r}", source=source,
@@ -185,15 +191,9 @@ def _check_failure_maps(cfg: GeneratorConfig, source: str) -> None:
 def _check_section(cfg: GeneratorConfig, key: str, allowed: tuple[str, ...], source: str) -> None:
     """``generator.<key>`` (traffic or current): a mapping of known keys that its generator accepts."""
     value = getattr(cfg, key)
-    if value is None:
-        return
     field_name = f"generator.{key}"
-    if not isinstance(value, dict):
-        raise ScenarioError(f"must be a mapping (or null), got {value!r}", source=source, field=field_name)
-    unknown = sorted(set(value) - set(allowed))
-    if unknown:
-        raise ScenarioError(f"unknown key(s) {unknown}; known: {list(allowed)}", source=source,
-                            field=f"{field_name}.{unknown[0]}")
+    if not _known_mapping(value, allowed, field_name, source):
+        return
     only = GeneratorConfig(**{**asdict(cfg), "traffic": None, "current": None, key: value})
     try:  # the generator's own argument checks, on one map
         _with_water(only, random_scenarios(1, seed=cfg.seed, **cfg.generator_kwargs()), cfg.seed)
