@@ -1,0 +1,100 @@
+"""Which of a planner's failures on a named suite can be sailed at all (issue 13): a sampled search.
+
+    PYTHONPATH=. .venv/bin/python benchmarks/traffic_feasibility.py [--suite traffic] [--policy vo_current] \
+        [--tries 1024] [--seed S --maps M]
+
+The suite's ``traffic`` and ``currents`` targets ask a success rate that a planner can only reach
+where the maps can be sailed at all by a boat under these kinematics. The traffic generator
+(``usv_torchrl/scenario/traffic.py``) lays every vessel on a collision course with the nominal
+track, and its ``constant`` vessels never give way, so some meetings may leave the boat (which
+starts at rest) no way out. For each map that ``--policy`` fails as the suite sails it, this
+replicates the map on ``--tries`` boats that sail the planner's action plus Gaussian noise, a
+standard deviation per boat spread evenly over ``[0, 1]`` (the action's range is [-1, 1]) and
+drawn afresh at every step, and counts the boats that reach the goal. A map where any boat
+arrives is sailable (the search found a way); one where none does is *not found*: either
+infeasible or beyond this search, so the count of those is an estimate, not a proof. Prints one
+row per failed map (its outcome, vessel or static hit, the tries that arrived) and the total.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import torch
+from tensordict.nn import TensorDictModuleBase
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from usv_torchrl.controllers.traffic import TRAFFIC_BUILTINS, traffic_env_options, traffic_policy  # noqa: E402
+from usv_torchrl.envs.first_episode import make_suite_env, suite_rollout  # noqa: E402
+from usv_torchrl.evaluate import default_env_options, evaluate_suite, with_guidance_margin  # noqa: E402
+from usv_torchrl.evaluation.suite import named_suite_config, suite_maps  # noqa: E402
+
+
+class NoisyPlanner(TensorDictModuleBase):
+    """The planner's action plus ``N(0, sigma_i^2)`` noise per boat ``i`` and step, clipped to [-1, 1]."""
+
+    in_keys = ["observation"]
+    out_keys = ["action"]
+
+    def __init__(self, planner, sigma: torch.Tensor, seed: int) -> None:
+        super().__init__()
+        self.planner, self.sigma = planner, sigma.unsqueeze(-1)
+        self.generator = torch.Generator().manual_seed(seed)
+
+    def forward(self, td):
+        action = self.planner(td).get("action")
+        noise = torch.randn(action.shape, generator=self.generator) * self.sigma
+        td.set("action", (action + noise).clamp(-1.0, 1.0))
+        return td
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--suite", default="traffic", choices=("traffic", "currents", "imazu"))
+    parser.add_argument("--policy", default="vo_current", choices=TRAFFIC_BUILTINS)
+    parser.add_argument("--tries", type=int, default=1024, help="noisy boats per failed map")
+    parser.add_argument("--seed", type=int, default=None, help="a generated suite's maps from this seed")
+    parser.add_argument("--maps", type=int, default=None, help="first N maps of a generated suite")
+    parser.add_argument("--threads", type=int, default=1)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    torch.set_grad_enabled(False)
+
+    config = named_suite_config(args.suite)
+    if config.get("generator"):
+        if args.maps is not None:
+            config["n_maps"] = args.maps
+        if args.seed is not None:
+            config["seed"] = args.seed
+    maps = suite_maps(config)
+    margin, max_steps = config.get("guidance_margin"), config.get("max_steps")
+    result = evaluate_suite(args.policy, maps, max_steps=max_steps, guidance_margin=margin)
+    failed = [i for i, m in enumerate(result.per_map) if not m["success"]]
+    options = with_guidance_margin(traffic_env_options(args.policy, default_env_options()), margin)  # as evaluate_suite
+    sigma = torch.linspace(0.0, 1.0, args.tries)
+    print(f"{args.policy} on {args.suite} ({len(maps)} maps): {len(failed)} failed; {args.tries} noisy tries each, "
+          "noise std spread over [0, 1]")
+    print("| map | outcome | hit a vessel | tries that arrived | smallest noise std that arrived | s |")
+    print("|---|---|---|---:|---:|---:|")
+    found = 0
+    for i in failed:
+        t = time.perf_counter()
+        env = make_suite_env([maps[i]] * args.tries, options, max_steps)
+        _, episode = suite_rollout(NoisyPlanner(traffic_policy(args.policy, env), sigma, seed=i), env)
+        arrived = torch.as_tensor(episode["success"])
+        found += bool(arrived.any())
+        m = result.per_map[i]
+        least = f"{sigma[arrived].min().item():.3f}" if arrived.any() else "-"
+        print(f"| {m['scenario']} | {m['outcome']} | {m.get('vessel_collision', '-')} | {int(arrived.sum())} "
+              f"| {least} | {time.perf_counter() - t:.1f} |", flush=True)
+    print(f"sailable (a try arrived): {found} of {len(failed)} failed maps; not found: {len(failed) - found} "
+          f"({100 * (len(failed) - found) / len(maps):.1f}% of the suite)")
+
+
+if __name__ == "__main__":
+    main()
