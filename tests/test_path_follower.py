@@ -130,7 +130,7 @@ def test_pure_behaviour_cloning_loss_is_the_squared_action_error():
     env = USVEnv(OPEN, batch_size=[2], k_nearest=1)
     actor, _ = build_ddpg_agent(env.observation_dim, Bounded(-1.0, 1.0, shape=(2,)), actor_hidden=(8,),
                                 critic_hidden=(8,))
-    cfg = OmegaConf.create({"margin": 0.4, "lookahead": 1.5, "demo_noise": 0.1, "bc_weight": 2.0, "rl_weight": 0.0})
+    cfg = OmegaConf.structured(ImitationConfig(demo_noise=0.1, bc_weight=2.0, rl_weight=0.0))
     im = Imitation(cfg, [env], actor)
     obs = torch.randn(4, env.observation_dim)
     batch = TensorDict({"observation": obs, EXPERT_KEY: torch.zeros(4, 2)}, [4])
