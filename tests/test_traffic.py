@@ -122,7 +122,7 @@ def test_failure_maps_fill_their_share_of_the_pool_with_maps_the_planner_fails()
     from usv_torchrl.training.factories import load_config, load_map_pool
     from usv_torchrl.training.map_pool import planner_failed
 
-    cfg = load_config(overrides=[*FAILURE_POOL, "+scenario.generator.failure_maps={policy: vo, max_candidates: 120}"])
+    cfg = load_config(overrides=[*FAILURE_POOL, "scenario.generator.failure_maps={policy: vo, max_candidates: 120}"])
     pool, _, gen = load_map_pool(cfg)
     assert gen.failure_map_options() == {"policy": "vo", "share": 0.5, "max_candidates": 120}
     failures = [s for s in pool if s.name.startswith("random_failure")]
@@ -142,7 +142,7 @@ def test_failure_maps_that_cannot_be_found_name_the_field():
     from usv_torchrl.training.factories import load_config, load_map_pool
     from usv_torchrl.training.map_pool import generator_config, map_pool
 
-    cfg = load_config(overrides=[*FAILURE_POOL, "+scenario.generator.failure_maps={share: 1.0, max_candidates: 3}"])
+    cfg = load_config(overrides=[*FAILURE_POOL, "scenario.generator.failure_maps={share: 1.0, max_candidates: 3}"])
     with pytest.raises(ScenarioError) as info:
         load_map_pool(cfg)
     assert (info.value.source, info.value.field) == ("conf/scenario/random.yaml", "generator.failure_maps")

@@ -19,3 +19,5 @@ generator:
                              # (usv_torchrl/scenario/traffic.py), e.g. {n_vessels: [2, 8]}
   current: null              # or a current on every map: random_current's arguments
                              # (usv_torchrl/scenario/currents.py), e.g. {speed_range: [0.2, 0.6]}
+  failure_maps: null         # or a share of the pool made of maps a traffic baseline fails
+                             # (docs/scenarios.md), e.g. {policy: vo_current, share: 0.5}
