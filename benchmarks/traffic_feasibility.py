@@ -13,12 +13,14 @@ standard deviation per boat spread evenly over ``[0, 1]`` (the action's range is
 drawn afresh at every step, and counts the boats that reach the goal. A map where any boat
 arrives is sailable (the search found a way); one where none does is *not found*: either
 infeasible or beyond this search, so the count of those is an estimate, not a proof. Prints one
-row per failed map (its outcome, vessel or static hit, the tries that arrived) and the total.
+row per failed map (its outcome; for a hit with a vessel, that vessel's speed and course from
+the start -> goal line; the tries that arrived) and the total.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from pathlib import Path
@@ -53,6 +55,20 @@ class NoisyPlanner(TensorDictModuleBase):
         return td
 
 
+def _vessel_hit(policy: str, scenario, options: dict, max_steps) -> str:
+    """The vessel nearest the boat when the planner's own (noise-free) run ended: its speed and its
+    course relative to the start -> goal line (0: the boat's way, 180: head-on)."""
+    env = make_suite_env([scenario], options, max_steps)
+    td, episode = suite_rollout(traffic_policy(policy, env), env)
+    last = int(episode["last"][0])
+    boat = td.get(("next", "position"))[0, last]
+    nearest = int((td.get(("next", "vessel_position"))[0, last] - boat).norm(dim=-1).argmin())
+    vessel = scenario.vessels[nearest]
+    line = math.degrees(math.atan2(scenario.goal[1] - scenario.start[1], scenario.goal[0] - scenario.start[0]))
+    course = (vessel.heading_deg - line + 180.0) % 360.0 - 180.0
+    return f"yes ({vessel.speed:.2f} m/s, {course:+.0f} deg)"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--suite", default="traffic", choices=("traffic", "currents", "imazu"))
@@ -79,7 +95,8 @@ def main() -> None:
     sigma = torch.linspace(0.0, 1.0, args.tries)
     print(f"{args.policy} on {args.suite} ({len(maps)} maps): {len(failed)} failed; {args.tries} noisy tries each, "
           "noise std spread over [0, 1]")
-    print("| map | outcome | hit a vessel | tries that arrived | smallest noise std that arrived | s |")
+    print("| map | outcome | hit a vessel (its speed, course from the start -> goal line) | tries that arrived "
+          "| smallest noise std that arrived | s |")
     print("|---|---|---|---:|---:|---:|")
     found = 0
     for i in failed:
@@ -90,7 +107,8 @@ def main() -> None:
         found += bool(arrived.any())
         m = result.per_map[i]
         least = f"{sigma[arrived].min().item():.3f}" if arrived.any() else "-"
-        print(f"| {m['scenario']} | {m['outcome']} | {m.get('vessel_collision', '-')} | {int(arrived.sum())} "
+        hit = _vessel_hit(args.policy, maps[i], options, max_steps) if m.get("vessel_collision") else "no"
+        print(f"| {m['scenario']} | {m['outcome']} | {hit} | {int(arrived.sum())} "
               f"| {least} | {time.perf_counter() - t:.1f} |", flush=True)
     print(f"sailable (a try arrived): {found} of {len(failed)} failed maps; not found: {len(failed) - found} "
           f"({100 * (len(failed) - found) / len(maps):.1f}% of the suite)")
