@@ -143,10 +143,7 @@ def main() -> None:
     pct = lambda x: "-" if x is None else f"{100 * x:.1f}%"  # noqa: E731
     complements, scales = [], []
     for name in args.suite or SUITES:
-        config = named_suite_config(name)
-        if config.get("generator"):
-            config["n_maps"] = args.maps or config["n_maps"]
-            config["seed"] = config["seed"] if args.seed is None else args.seed
+        config = named_suite_config(name, args.maps or None, args.seed)
         maps = suite_maps(config)
         suite_options = with_guidance_margin(options, config.get("guidance_margin"))  # as evaluate_suite sails it
         solved = {}  # margin -> per-map success

@@ -71,12 +71,7 @@ def main() -> None:
           "| median path ratio | s |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for name in args.suite or SUITES:
-        config = named_suite_config(name)
-        if config.get("generator"):
-            if args.maps is not None:
-                config["n_maps"] = args.maps
-            if args.seed is not None:
-                config["seed"] = args.seed
+        config = named_suite_config(name, args.maps, args.seed)
         maps = suite_maps(config)
         for policy in policies:
             margins = args.guidance_margin if args.guidance_margin and route_guided(policy) else \

@@ -81,12 +81,7 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     torch.set_grad_enabled(False)
 
-    config = named_suite_config(args.suite)
-    if config.get("generator"):
-        if args.maps is not None:
-            config["n_maps"] = args.maps
-        if args.seed is not None:
-            config["seed"] = args.seed
+    config = named_suite_config(args.suite, args.maps, args.seed)
     maps = suite_maps(config)
     margin, max_steps = config.get("guidance_margin"), config.get("max_steps")
     result = evaluate_suite(args.policy, maps, max_steps=max_steps, guidance_margin=margin)

@@ -555,3 +555,16 @@ def test_a_shipped_suite_needs_only_its_name_and_files(maps_dir):
 
     minimal = dict(dataclasses.asdict(SuiteConfig()), name="mine", files=str(maps_dir))  # what suite=mine composes
     assert [s.name for s in suite_scenarios(suite=minimal)] == ["heldout_11_0", "heldout_11_1", "heldout_11_2"]
+
+
+def test_named_suite_config_replaces_a_generated_suites_count_and_seed():
+    from usv_torchrl.evaluation.suite import named_suite_config, suite_maps
+
+    plain = named_suite_config("traffic")
+    assert (plain["n_maps"], plain["seed"]) == (200, 2027)
+    small = named_suite_config("traffic", n_maps=3, seed=7002)
+    assert {k: v for k, v in small.items() if k not in ("n_maps", "seed")} == \
+        {k: v for k, v in plain.items() if k not in ("n_maps", "seed")}
+    assert [s.name for s in suite_maps(small)] == ["traffic_7002_0", "traffic_7002_1", "traffic_7002_2"]
+    # a suite of shipped files has no count or seed to replace: all 22 cases
+    assert named_suite_config("imazu", n_maps=3, seed=1) == named_suite_config("imazu")

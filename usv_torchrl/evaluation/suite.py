@@ -163,11 +163,17 @@ def _generator_kwargs(value: Any, key: str, function) -> dict[str, Any]:
     return dict(value)
 
 
-def named_suite_config(name: str) -> dict[str, Any]:
+def named_suite_config(name: str, n_maps: int | None = None, seed: int | None = None) -> dict[str, Any]:
     """The ``suite`` node of a named suite as a plain mapping: ``conf/suite/<name>.yaml``, read as
-    ``evaluate suite=<name>`` reads it (for :func:`suite_maps`)."""
+    ``evaluate suite=<name>`` reads it (for :func:`suite_maps`). ``n_maps`` and ``seed`` (None: the
+    file's) replace a generated suite's (``suite.n_maps=``, ``suite.seed=``); a suite of shipped
+    files keeps all its maps."""
     path = conf_dir() / "suite" / f"{name}.yaml"
-    return yaml.safe_load(path.read_text())
+    config = yaml.safe_load(path.read_text())
+    if config.get("generator"):
+        config["n_maps"] = config["n_maps"] if n_maps is None else int(n_maps)
+        config["seed"] = config["seed"] if seed is None else int(seed)
+    return config
 
 
 def suite_maps(suite: Mapping[str, Any]) -> list[Scenario]:
