@@ -66,7 +66,12 @@ class CriticGatedActor(TensorDictModuleBase):
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         obs = td.get("observation")
-        raw_prior = self.actor.prior_actions(obs)
+        fallback = math.isnan(self.margin)
+        if fallback:  # the planner's choice once: its action, and whether any candidate was admissible
+            heading, speed, admissible = self.actor.prior.choose(obs)
+            raw_prior = self.actor.prior.command(obs, heading, speed)
+        else:
+            raw_prior = self.actor.prior_actions(obs)
         prior = raw_prior.clamp(-1.0, 1.0)
         # the residual actor reads the prior's action where the batch holds it (cache_prior's key):
         # the planner runs once per step, not twice
@@ -77,8 +82,8 @@ class CriticGatedActor(TensorDictModuleBase):
         for other in self.others:
             gain = torch.minimum(gain, self._q(obs, full, other) - self._q(obs, prior, other))
         self.values.append(torch.stack((q_prior, gain), -1).reshape(-1, 2))
-        if math.isnan(self.margin):  # FALLBACK: where the VO prior found no admissible candidate
-            use = ~self.actor.prior.choose(obs)[2]
+        if fallback:  # FALLBACK: where the VO prior found no admissible candidate
+            use = ~admissible
         elif math.isinf(self.margin):
             use = torch.full(obs.shape[:-1], self.margin < 0, dtype=torch.bool)
         else:
@@ -147,8 +152,8 @@ def main() -> None:
         maps = suite_maps(config)
         suite_options = with_guidance_margin(options, config.get("guidance_margin"))  # as evaluate_suite sails it
         solved = {}  # margin -> per-map success
+        env = make_suite_env(maps, suite_options, config.get("max_steps"))  # routes planned once per suite
         for margin in args.margins:
-            env = make_suite_env(maps, suite_options, config.get("max_steps"))
             gate = CriticGatedActor(actor, critic, margin, others)
             result = suite_evaluation(gate, maps, suite_options, env=env, policy_name=f"gate {margin}")
             agg, solved[margin] = result.aggregate, [bool(m["success"]) for m in result.per_map]

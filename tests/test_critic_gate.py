@@ -51,9 +51,12 @@ def test_the_gate_overrides_where_the_value_gained_exceeds_the_margin(margin, ch
 
 
 def test_the_fallback_gate_corrects_only_where_the_prior_found_no_admissible_candidate():
-    class Prior:
+    class Prior:  # the planner's interface (VelocityObstaclePolicy): choose, then command
         def choose(self, obs):  # admissible where the second feature is positive
             return None, None, obs[..., 1] > 0
+
+        def command(self, obs, heading, speed):  # the prior's action, as _Residual.prior_actions
+            return torch.full((*obs.shape[:-1], 2), 0.1)
 
     actor = _Residual()
     actor.prior = Prior()

@@ -105,10 +105,11 @@ class Demonstrator:
     def demonstrations(self, envs: list[USVEnv], frames: int, keys) -> list[TensorDict]:
         """About ``frames`` demonstrator transitions (split over the envs' directions): one ``[N, T]``
         rollout per env, as a collector yields it (so the buffer stores them as it stores collected ones)."""
+        if len(envs) != len(self.shares):
+            raise ValueError(f"{len(envs)} envs for the {len(self.shares)} collectors this demonstrator was built for")
         out = []
-        shares = demo_shares(self.cfg.demo_split, len(envs))
         for i, env in enumerate(envs):
-            per_env = max(1, int(int(frames) * shares[i]))
+            per_env = max(1, int(int(frames) * self.shares[i]))
             # A separate env instance: the collectors' envs (and their carried observations) stay as they are.
             demo_env = USVEnv(env.scenarios, batch_size=env.batch_size, device=env.device, **env.options())
             demo_env.set_seed(10_000 + i)
