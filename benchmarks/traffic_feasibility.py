@@ -33,7 +33,7 @@ sys.path.insert(0, str(ROOT))
 
 from usv_torchrl.controllers.traffic import TRAFFIC_BUILTINS, traffic_env_options, traffic_policy  # noqa: E402
 from usv_torchrl.envs.first_episode import make_suite_env, suite_rollout  # noqa: E402
-from usv_torchrl.evaluate import default_env_options, evaluate_suite, with_guidance_margin  # noqa: E402
+from usv_torchrl.evaluate import default_env_options, with_guidance_margin  # noqa: E402
 from usv_torchrl.evaluation.suite import named_suite_config, suite_maps  # noqa: E402
 
 
@@ -55,15 +55,15 @@ class NoisyPlanner(TensorDictModuleBase):
         return td
 
 
-def _vessel_hit(policy: str, scenario, options: dict, max_steps) -> str:
-    """The vessel nearest the boat when the planner's own (noise-free) run ended: its speed and its
-    course relative to the start -> goal line (0: the boat's way, 180: head-on)."""
-    env = make_suite_env([scenario], options, max_steps)
-    td, episode = suite_rollout(traffic_policy(policy, env), env)
-    last = int(episode["last"][0])
-    boat = td.get(("next", "position"))[0, last]
-    nearest = int((td.get(("next", "vessel_position"))[0, last] - boat).norm(dim=-1).argmin())
-    vessel = scenario.vessels[nearest]
+def _vessel_hit(scenario, td, row: int, last: int) -> str:
+    """``no``, or the vessel nearest the boat at the step its run ended (row ``row`` of the planner's
+    rollout ``td``) where that step was a hit with a vessel: its speed and its course relative to
+    the start -> goal line (0: the boat's way, 180: head-on)."""
+    nxt = td.get("next")
+    if "vessel_collision" not in nxt.keys() or not bool(nxt.get("vessel_collision")[row, last, 0]):
+        return "no"
+    boat = nxt.get("position")[row, last]
+    vessel = scenario.vessels[int((nxt.get("vessel_position")[row, last] - boat).norm(dim=-1).argmin())]
     line = math.degrees(math.atan2(scenario.goal[1] - scenario.start[1], scenario.goal[0] - scenario.start[0]))
     course = (vessel.heading_deg - line + 180.0) % 360.0 - 180.0
     return f"yes ({vessel.speed:.2f} m/s, {course:+.0f} deg)"
@@ -84,9 +84,11 @@ def main() -> None:
     config = named_suite_config(args.suite, args.maps, args.seed)
     maps = suite_maps(config)
     margin, max_steps = config.get("guidance_margin"), config.get("max_steps")
-    result = evaluate_suite(args.policy, maps, max_steps=max_steps, guidance_margin=margin)
-    failed = [i for i, m in enumerate(result.per_map) if not m["success"]]
     options = with_guidance_margin(traffic_env_options(args.policy, default_env_options()), margin)  # as evaluate_suite
+    # the planner alone on every map at once, as the suite sails it: its failures and how they ended
+    env = make_suite_env(maps, options, max_steps)
+    planned, outcome = suite_rollout(traffic_policy(args.policy, env), env)
+    failed = [i for i, ok in enumerate(outcome["success"]) if not ok]
     sigma = torch.linspace(0.0, 1.0, args.tries)
     print(f"{args.policy} on {args.suite} ({len(maps)} maps): {len(failed)} failed; {args.tries} noisy tries each, "
           "noise std spread over [0, 1]")
@@ -100,10 +102,11 @@ def main() -> None:
         _, episode = suite_rollout(NoisyPlanner(traffic_policy(args.policy, env), sigma, seed=i), env)
         arrived = torch.as_tensor(episode["success"])
         found += bool(arrived.any())
-        m = result.per_map[i]
         least = f"{sigma[arrived].min().item():.3f}" if arrived.any() else "-"
-        hit = _vessel_hit(args.policy, maps[i], options, max_steps) if m.get("vessel_collision") else "no"
-        print(f"| {m['scenario']} | {m['outcome']} | {hit} | {int(arrived.sum())} "
+        last = int(outcome["last"][i])
+        ended = "collision" if outcome["collision"][i] else "timeout"
+        hit = _vessel_hit(maps[i], planned, i, last) if outcome["collision"][i] else "no"
+        print(f"| {maps[i].name} | {ended} | {hit} | {int(arrived.sum())} "
               f"| {least} | {time.perf_counter() - t:.1f} |", flush=True)
     print(f"sailable (a try arrived): {found} of {len(failed)} failed maps; not found: {len(failed) - found} "
           f"({100 * (len(failed) - found) / len(maps):.1f}% of the suite)")
