@@ -33,7 +33,8 @@ def _no_grad():
 
 
 def test_every_traffic_baseline_is_a_builtin_checkpoint_name():
-    assert set(TRAFFIC_BUILTINS) == {"vo", "vo_colregs", "vo_current", "apf_moving", "path_follower_replan"}
+    assert set(TRAFFIC_BUILTINS) == {"vo", "vo_colregs", "vo_current", "apf_moving", "path_follower_replan",
+                                     "vo_rollout", "vo_colregs_rollout"}
     assert set(TRAFFIC_BUILTINS) <= set(BUILTIN_POLICIES)
     with pytest.raises(ValueError, match=r"unknown traffic baseline 'vvo' \(known: vo, vo_colregs"):
         traffic_env_options("vvo", {})

@@ -132,7 +132,8 @@ def _cases(tmp: Path) -> list[tuple[str, list[str], int, str]]:
          "env.guidance=route): checkpoint=path_follower plans no route"),
         (ev, [hydra_dir], 1, "checkpoint= is required: a checkpoint, a run directory, an actor file, a "
                              "shipped model's name (generalist) or one of apf, apf_route, path_follower, "
-                             "shortest_path, vo, vo_colregs, vo_current, apf_moving, path_follower_replan"),
+                             "shortest_path, vo, vo_colregs, vo_current, apf_moving, path_follower_replan, "
+                             "vo_rollout, vo_colregs_rollout"),
         (ev, ["checkpoint=apf", "suite.n_maps=abc", hydra_dir], 2,
          "Error merging override suite.n_maps=abc: Value 'abc' of type 'str' could not be converted to "
          "Integer"),

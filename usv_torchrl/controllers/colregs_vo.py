@@ -223,6 +223,14 @@ class ColregsVelocityObstaclePolicy(VelocityObstaclePolicy):
                             acting=acting)
         return chosen_heading, chosen_speed
 
+    def get_tracks(self) -> dict[str, torch.Tensor] | None:
+        """The planner's state: each boat's tracks (``[N, K, ...]`` tensors), None before its first step."""
+        return self._tracks
+
+    def set_tracks(self, tracks: dict[str, torch.Tensor] | None) -> None:
+        """Restore a state from :meth:`get_tracks` (of these boats, or rows indexed from it)."""
+        self._tracks = tracks
+
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         obs = tensordict.get("observation")
         heading, speed = self.plan(obs, tensordict.get("position"), tensordict.get("heading"),

@@ -9,11 +9,15 @@ name                       policy                                               
                                                                                    flow sensor
 ``apf_moving``             :class:`MovingPotentialFieldPolicy`, ``apf_route`` gains  route-guided
 ``path_follower_replan``   :class:`ReplanningPathFollower`                          plain
+``vo_rollout``             :class:`RolloutPlanner` over ``vo_current``              as vo_current
+``vo_colregs_rollout``     :class:`RolloutPlanner` over ``vo_colregs``              as vo_current
 =========================  ======================================================  ==============
 
 All see ``TRAFFIC_K_VESSELS`` vessel slots (the random traffic suites have up to 8 vessels per
 map). ``vo_current`` is ``vo`` judging its candidates by their velocity over ground (the flow
-sensor's current added): on maps without a current it is ``vo``. See ``docs/baselines.md``.
+sensor's current added): on maps without a current it is ``vo``. ``vo_rollout`` is ``vo_current``
+improved by look-ahead in a model of the env (``usv_torchrl.controllers.rollout``). See
+``docs/baselines.md``.
 """
 
 from __future__ import annotations
@@ -24,11 +28,13 @@ from usv_torchrl.controllers.colregs_vo import ColregsVelocityObstaclePolicy
 from usv_torchrl.controllers.moving_potential_field import MovingPotentialFieldPolicy
 from usv_torchrl.controllers.potential_field import ROUTE_GUIDED_GAINS
 from usv_torchrl.controllers.replanning import ReplanningPathFollower
+from usv_torchrl.controllers.rollout import RolloutPlanner
 from usv_torchrl.controllers.velocity_obstacle import VelocityObstaclePolicy
 
 __all__ = ["TRAFFIC_BUILTINS", "TRAFFIC_K_VESSELS", "traffic_env_options", "traffic_policy"]
 
-TRAFFIC_BUILTINS = ("vo", "vo_colregs", "vo_current", "apf_moving", "path_follower_replan")
+TRAFFIC_BUILTINS = ("vo", "vo_colregs", "vo_current", "apf_moving", "path_follower_replan", "vo_rollout",
+                    "vo_colregs_rollout")
 #: vessel slots the traffic baselines observe
 TRAFFIC_K_VESSELS = 8
 
@@ -40,7 +46,7 @@ def traffic_env_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
     options = dict(options, k_vessels=TRAFFIC_K_VESSELS)
     if name != "path_follower_replan":  # the tracker has its own plans; the others steer along the route
         options["guidance"] = "route"
-    if name == "vo_current":
+    if name in ("vo_current", "vo_rollout", "vo_colregs_rollout"):
         options["observe_current"] = True
     return options
 
@@ -57,4 +63,8 @@ def traffic_policy(name: str, env):
         return MovingPotentialFieldPolicy.from_env(env, **ROUTE_GUIDED_GAINS)
     if name == "path_follower_replan":
         return ReplanningPathFollower.from_env(env)
+    if name == "vo_rollout":
+        return RolloutPlanner(env, VelocityObstaclePolicy.from_env(env, current_aware=True))
+    if name == "vo_colregs_rollout":
+        return RolloutPlanner(env, ColregsVelocityObstaclePolicy.from_env(env, current_aware=True))
     raise ValueError(f"unknown traffic baseline {name!r} (known: {', '.join(TRAFFIC_BUILTINS)})")
