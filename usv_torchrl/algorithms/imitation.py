@@ -28,11 +28,15 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 
 from usv_torchrl.controllers.path_follower import PathFollowerPolicy
+from usv_torchrl.controllers.rollout import RolloutPlanner
+from usv_torchrl.controllers.velocity_obstacle import VelocityObstaclePolicy
 from usv_torchrl.envs.usv_env import USVEnv
 from usv_torchrl.errors import ConfigError
 from usv_torchrl.planning.route import planned_paths
 
 EXPERT_KEY = "expert_action"
+#: the demonstrators ``algo.imitation.demonstrator`` names
+DEMONSTRATORS = ("path_follower", "vo_rollout")
 
 
 @dataclass
@@ -56,6 +60,9 @@ class ImitationConfig:
     rl_weight: float = 1.0  # 0: pure behaviour cloning (DAgger)
     margin: float = 0.4  # obstacles grown by this for the demonstrator's plans (m)
     lookahead: float = 1.5  # pure-pursuit lookahead (m)
+    # path_follower: the planner + tracker (it knows the map); vo_rollout: the VO planner over ground
+    # with look-ahead in a model of the env (usv_torchrl/controllers/rollout.py; needs vessel slots)
+    demonstrator: str = "path_follower"
 
 
 class NoisyExpert(TensorDictModuleBase):
@@ -94,10 +101,22 @@ class Demonstrator:
     def __init__(self, imitation_cfg: ImitationConfig, envs: list[USVEnv]) -> None:
         self.cfg = imitation_cfg
         self.shares = demo_shares(imitation_cfg.demo_split, len(envs))  # checked before any planning
+        self.kind = imitation_cfg.demonstrator
+        if self.kind not in DEMONSTRATORS:
+            raise ConfigError(f"algo.imitation.demonstrator must be one of {', '.join(DEMONSTRATORS)}, "
+                              f"got {self.kind!r}")
+        if self.kind == "vo_rollout" and not envs[0].k_vessels:
+            raise ConfigError("algo.imitation.demonstrator=vo_rollout needs vessel slots in the "
+                              "observation (env.k_vessels > 0)")
         # Every env of a run holds the same maps (one pool): plan them once.
-        self.paths = planned_paths(envs[0].scenarios, margin=float(imitation_cfg.margin))
+        self.paths = planned_paths(envs[0].scenarios, margin=float(imitation_cfg.margin)) \
+            if self.kind == "path_follower" else None
 
-    def labeller(self, env: USVEnv) -> PathFollowerPolicy:
+    def labeller(self, env: USVEnv) -> TensorDictModuleBase:
+        """The module that writes the demonstrator's action for ``env``'s boats under ``"expert_action"``."""
+        if self.kind == "vo_rollout":
+            base = VelocityObstaclePolicy.from_env(env, current_aware=env.config.observe_current)
+            return RolloutPlanner(env, base, out_key=EXPERT_KEY)
         return PathFollowerPolicy.from_env(env, paths=self.paths, lookahead=float(self.cfg.lookahead),
                                            out_key=EXPERT_KEY)
 

@@ -86,10 +86,10 @@ class RolloutPlanner(TensorDictModuleBase):
         block: the steps a held Gaussian perturbation lasts.
         vessel_margin, near_miss_cost: the near-miss term of the score.
         seed: the candidates' random generator.
+        out_key: where the action goes (a demonstrator's label: ``"expert_action"``).
     """
 
     in_keys = ["observation"]
-    out_keys = ["action"]
 
     #: (steer, throttle) biases held over the horizon: turns either way, slowing down, both
     BIASES = ((1.0, 0.0), (-1.0, 0.0), (0.5, 0.0), (-0.5, 0.0), (0.0, -1.0), (1.0, -1.0), (-1.0, -1.0),
@@ -97,8 +97,9 @@ class RolloutPlanner(TensorDictModuleBase):
 
     def __init__(self, env: USVEnv, base, *, horizon: int = 20, samples: int = 32, rows: int | None = None,
                  noise_std: float = 1.0, block: int = 4, vessel_margin: float = 1.0,
-                 near_miss_cost: float = 1.0, seed: int = 0) -> None:
+                 near_miss_cost: float = 1.0, seed: int = 0, out_key: str = "action") -> None:
         super().__init__()
+        self.out_keys = [out_key]
         fixed = 2 + len(self.BIASES)
         for name, value, low in (("horizon", horizon, 1), ("samples", samples, fixed), ("block", block, 1)):
             if not (isinstance(value, int) and not isinstance(value, bool) and value >= low):
@@ -214,5 +215,5 @@ class RolloutPlanner(TensorDictModuleBase):
         self.plan = torch.cat((plan[:, 1:], torch.zeros_like(plan[:, :1])), 1)
         if base_state is not None:
             self.base.set_tracks({k: v[:n] for k, v in base_state.items()})
-        tensordict.set("action", action)
+        tensordict.set(self.out_keys[0], action)
         return tensordict
