@@ -123,3 +123,28 @@ def test_bad_settings_are_refused(kwargs, message):
     env = make_suite_env([ISLAND, CROSSING], default_env_options())
     with pytest.raises(ValueError, match=message):
         RolloutPlanner(env, GoalSeeker(), **kwargs)
+
+
+def test_the_look_ahead_planner_as_demonstrator_labels_what_it_would_sail():
+    from usv_torchrl.algorithms.imitation import EXPERT_KEY, Demonstrator, ImitationConfig
+    from usv_torchrl.controllers.velocity_obstacle import VelocityObstaclePolicy
+    from usv_torchrl.errors import ConfigError
+
+    options = traffic_env_options("vo_rollout", default_env_options())
+    envs = [make_suite_env([CROSSING, ISLAND], options), make_suite_env([CROSSING, ISLAND], options)]
+    demonstrator = Demonstrator(ImitationConfig(demonstrator="vo_rollout"), envs)
+    labeller = demonstrator.labeller(envs[0])
+    assert isinstance(labeller, RolloutPlanner) and labeller.out_keys == [EXPERT_KEY]
+    td = envs[0].reset()
+    labelled = labeller(td.clone())
+    assert "action" not in labelled.keys()  # the label only: the learner acts
+    base = VelocityObstaclePolicy.from_env(envs[0], current_aware=True)(td.clone()).get("action")
+    clear = ~labeller.searched
+    assert clear.any() and torch.equal(labelled.get(EXPERT_KEY)[clear], base[clear])
+    with pytest.raises(ConfigError, match="algo.imitation.demonstrator must be one of path_follower, "
+                                          "vo_rollout, got 'vo'"):
+        Demonstrator(ImitationConfig(demonstrator="vo"), envs)
+    plain = [make_suite_env([ISLAND], default_env_options())]
+    with pytest.raises(ConfigError, match=r"demonstrator=vo_rollout needs vessel slots in the observation "
+                                          r"\(env.k_vessels > 0\)"):
+        Demonstrator(ImitationConfig(demonstrator="vo_rollout"), plain)

@@ -17,9 +17,10 @@ deterministic, so the shifted sequence sails the future it predicted).
    keeps it (with vessels and obstacles out of the way this is the base planner, exactly).
 2. **Search.** For each boat whose prediction collides, ``samples`` candidates are sailed: the
    committed sequence, zero (the base planner), constant biases held over the horizon (hard and
-   half turns either way, full astern throttle, each turn with it) and Gaussian sequences with
-   standard deviations spread over ``(0, noise_std]``, half of them drawn every step and half held
-   over blocks of ``block`` steps (a manoeuvre, not a jitter). The best becomes the committed one.
+   half turns either way, the throttle fully back (slowing down), each turn with it, and fully
+   ahead) and Gaussian sequences with standard deviations spread over ``(0, noise_std]``, half of
+   them drawn every step and half held over blocks of ``block`` steps (a manoeuvre, not a
+   jitter). The best becomes the committed one.
 3. **Score** of a simulated future: arriving at step ``t`` scores ``1000 + horizon - t``, a
    collision at step ``t`` ``-1000 + t`` (later is better: more room to find a way out), else
    minus the route length still to go at its end; every step with a vessel closer than
@@ -34,8 +35,8 @@ what the traffic and Imazu suites hold). It reads the state of the env it is bui
 (``USVEnv.get_sim_state``), so it sails only that env.
 
 Cost: ``horizon`` model steps of the base planner on ``rows`` boats for the check, and as many
-for every ``rows // samples`` boats searching, per step; with the defaults about 40 times the
-base planner's (``docs/baselines.md``).
+for every ``rows // samples`` boats searching, per step; on the suites 10-30 times the base
+planner's time (``docs/baselines.md``).
 """
 
 from __future__ import annotations
