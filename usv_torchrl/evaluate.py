@@ -100,18 +100,25 @@ def _exported_as_checkpoint(state: dict[str, Any], source: str) -> dict[str, Any
     return {**state, "algorithm": algorithm}
 
 
+def actor_state(checkpoint: str | Path) -> dict[str, Any]:
+    """The checkpoint's contents in the layout of a training checkpoint (an exported actor file
+    converted), checked to hold an actor: its env options, config and weights, no actor built."""
+    state = load_checkpoint(checkpoint)  # safe unless trusting_checkpoints(); header checked
+    source = str(resolve_checkpoint(checkpoint))
+    if "format" in state:
+        return _exported_as_checkpoint(state, source)
+    if "algorithm" not in state or "algo" not in (state.get("config") or {}):
+        raise CheckpointError(f"{source}: holds no actor (neither a training checkpoint nor an actor file)")
+    return state
+
+
 def load_actor(checkpoint: str | Path, device: str = "cpu"):
     """The deterministic actor of a checkpoint, and the checkpoint itself (its env options too).
 
     ``checkpoint`` is a training checkpoint, a run directory, or an exported actor file
     (``EXPORTED_ACTOR_FORMAT``; returned in the layout of a training checkpoint).
     """
-    state = load_checkpoint(checkpoint)  # safe unless trusting_checkpoints(); header checked
-    source = str(resolve_checkpoint(checkpoint))
-    if "format" in state:
-        state = _exported_as_checkpoint(state, source)
-    elif "algorithm" not in state or "algo" not in (state.get("config") or {}):
-        raise CheckpointError(f"{source}: holds no actor (neither a training checkpoint nor an actor file)")
+    state = actor_state(checkpoint)
     family = state["config"]["algo"].get("family", "ddpg")
     actor = algorithm_class(family).eval_actor_from_state(state, device)
     actor.eval()
@@ -240,7 +247,7 @@ def route_guided(checkpoint: str) -> bool:
     if checkpoint == "shortest_path":
         return False
     options = _builtin_env_options(checkpoint) if checkpoint in BUILTIN_POLICIES else \
-        load_actor(checkpoint)[1]["env_options"]
+        actor_state(checkpoint)["env_options"]
     return options.get("guidance") == "route"
 
 
