@@ -103,6 +103,30 @@ def test_the_search_starts_from_the_committed_sequence_and_the_base():
     assert torch.equal(held[:, 1:4], held[:, :1].expand(-1, 3, -1))
 
 
+class PortTurner(TensorDictModuleBase):
+    """A base that keeps turning to port at full throttle (what rules 14-15 forbid a give-way vessel)."""
+
+    in_keys = ["observation"]
+    out_keys = ["action"]
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        obs = td.get("observation")
+        td.set("action", torch.stack((torch.full_like(obs[:, 0], 0.3), torch.ones_like(obs[:, 0])), -1))
+        return td
+
+
+def test_a_port_turn_while_giving_way_is_searched_and_turned_less():
+    options = traffic_env_options("vo_colregs_rollout", default_env_options())
+    env = make_suite_env([CROSSING], options)  # its first vessel crosses from starboard: the boat gives way
+    assert env.config.colregs_port_turn_penalty == 0.0  # the env the boat sails is not changed
+    planner = RolloutPlanner(env, PortTurner(), port_turn_cost=20.0)
+    assert planner.model.config.colregs_port_turn_penalty == -1.0  # the model's give-way term, on
+    action = planner(env.reset()).get("action")
+    assert planner.searched.tolist() == [True]  # the committed (base's) future turns to port while giving way
+    assert action[0, 0] < 0.3  # the chosen first action turns less to port than the base
+    assert RolloutPlanner(env, PortTurner()).model.config.colregs_port_turn_penalty == 0.0
+
+
 def test_the_planner_is_reproducible():
     def sail():
         env = make_suite_env([ISLAND], default_env_options())
@@ -117,6 +141,7 @@ def test_the_planner_is_reproducible():
     (dict(horizon=0), "horizon must be an int >= 1, got 0"),
     (dict(block=1.5), "block must be an int >= 1, got 1.5"),
     (dict(noise_std=-0.1), "noise_std must be >= 0, got -0.1"),
+    (dict(port_turn_cost=-1.0), "port_turn_cost must be >= 0, got -1.0"),
     (dict(rows=20), r"rows must be at least the env's 2 boats and samples \(32\), got 20"),
 ])
 def test_bad_settings_are_refused(kwargs, message):

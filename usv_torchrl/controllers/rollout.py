@@ -25,7 +25,10 @@ deterministic, so the shifted sequence sails the future it predicted).
    collision at step ``t`` ``-1000 + t`` (later is better: more room to find a way out), else
    minus the route length still to go at its end; every step with a vessel closer than
    ``vessel_margin`` beyond its hull and the safety radius costs ``near_miss_cost`` (a near miss
-   of the COLREG metrics is one below 1 m, ``docs/metrics.md``).
+   of the COLREG metrics is one below 1 m, ``docs/metrics.md``). With ``port_turn_cost`` every radian the boat
+   turns to port while it must give way to a vessel (the env's ``colregs_port_turn`` term,
+   ``usv_torchrl.envs.rewards``) costs that much, and a committed future that turns more than 5 deg
+   to port so is searched too (rules 14, 15: the give-way alteration is to starboard).
 
 The model (:func:`predicted_scenarios`) is the env's own simulator on the same maps, with what a
 planner on board could know: the boat's state, the map and its current field (a forecast) and
@@ -42,6 +45,7 @@ planner's time (``docs/baselines.md``).
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import torch
 from tensordict import TensorDict, TensorDictBase
@@ -86,6 +90,7 @@ class RolloutPlanner(TensorDictModuleBase):
         noise_std: the largest standard deviation of the Gaussian candidates.
         block: the steps a held Gaussian perturbation lasts.
         vessel_margin, near_miss_cost: the near-miss term of the score.
+        port_turn_cost: the cost of a radian of port turn while giving way (0: none; module docstring).
         seed: the candidates' random generator.
         out_key: where the action goes (a demonstrator's label: ``"expert_action"``).
     """
@@ -98,7 +103,8 @@ class RolloutPlanner(TensorDictModuleBase):
 
     def __init__(self, env: USVEnv, base, *, horizon: int = 20, samples: int = 32, rows: int | None = None,
                  noise_std: float = 1.0, block: int = 4, vessel_margin: float = 1.0,
-                 near_miss_cost: float = 1.0, seed: int = 0, out_key: str = "action") -> None:
+                 near_miss_cost: float = 1.0, seed: int = 0, out_key: str = "action",
+                 port_turn_cost: float = 0.0) -> None:
         super().__init__()
         self.out_keys = [out_key]
         fixed = 2 + len(self.BIASES)
@@ -106,7 +112,7 @@ class RolloutPlanner(TensorDictModuleBase):
             if not (isinstance(value, int) and not isinstance(value, bool) and value >= low):
                 raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
         for name, value in (("noise_std", noise_std), ("vessel_margin", vessel_margin),
-                            ("near_miss_cost", near_miss_cost)):
+                            ("near_miss_cost", near_miss_cost), ("port_turn_cost", port_turn_cost)):
             if not value >= 0:
                 raise ValueError(f"{name} must be >= 0, got {value!r}")
         n = env.batch_size[0]
@@ -123,6 +129,9 @@ class RolloutPlanner(TensorDictModuleBase):
         direction = options.pop("direction")
         # per_reset: every row may be on any map (set from the env's state); the model never resets
         options["map_sampling"] = "per_reset"
+        self.port_turn_cost = float(port_turn_cost)
+        if self.port_turn_cost:  # the model's reward term: the heading change to port while giving way
+            options["colregs_port_turn_penalty"] = -1.0
         self.model = USVEnv(predicted_scenarios(env.scenarios), batch_size=[rows], device=env.device,
                             direction=direction, **options)
         self.generator = torch.Generator(device=env.device).manual_seed(seed)
@@ -149,6 +158,7 @@ class RolloutPlanner(TensorDictModuleBase):
         alive = torch.ones(boats.shape[0], dtype=torch.bool, device=noise.device)
         score = torch.zeros(boats.shape[0], device=noise.device)
         first = after_first = None
+        self.port_turn = torch.zeros(boats.shape[0], device=noise.device)
         for t in range(self.horizon):
             action = (base(td).get("action") + noise[:, t]).clamp(-1.0, 1.0)
             if first is None:
@@ -160,13 +170,16 @@ class RolloutPlanner(TensorDictModuleBase):
             if "vessel_clearance" in out.keys():
                 near = out.get("vessel_clearance")[:, 0] < self.vessel_margin
                 score = score - torch.where(alive & near, self.near_miss_cost, 0.0)
+            if self.port_turn_cost and "colregs_port_turn" in out.get("reward_terms").keys():
+                port = -out.get(("reward_terms", "colregs_port_turn"))[:, 0]  # rad
+                self.port_turn = self.port_turn + torch.where(alive, port, 0.0)
             score = score + torch.where(alive & success, _EVENT + self.horizon - t, 0.0)
             score = score + torch.where(alive & hit, -_EVENT + t, 0.0)
             ended = alive & out.get("done")[:, 0]
             truncated = ended & ~success & ~hit  # the episode's step limit: scored as still going
             score = score - torch.where(truncated, obs[:, 4] * scale, 0.0)
             alive = alive & ~ended
-        score = score - torch.where(alive, obs[:, 4] * scale, 0.0)
+        score = score - torch.where(alive, obs[:, 4] * scale, 0.0) - self.port_turn_cost * self.port_turn
         if stateful:
             base.set_tracks(saved)
         return score, first, after_first
@@ -195,7 +208,10 @@ class RolloutPlanner(TensorDictModuleBase):
         score, first, base_state = self.simulate(state, tensordict, everyone, self.plan[everyone])
         action = first[:n].clone()
         plan = self.plan
-        searching = torch.nonzero(score[:n] < -_EVENT / 2, as_tuple=True)[0]
+        risky = score[:n] < -_EVENT / 2
+        if self.port_turn_cost:
+            risky = risky | (self.port_turn[:n] > math.radians(5.0))
+        searching = torch.nonzero(risky, as_tuple=True)[0]
         self.searched = torch.zeros(n, dtype=torch.bool, device=self.plan.device)
         self.searched[searching] = True
         per_pass = self.rows // self.samples

@@ -66,5 +66,7 @@ def traffic_policy(name: str, env):
     if name == "vo_rollout":
         return RolloutPlanner(env, VelocityObstaclePolicy.from_env(env, current_aware=True))
     if name == "vo_colregs_rollout":
-        return RolloutPlanner(env, ColregsVelocityObstaclePolicy.from_env(env, current_aware=True))
+        # (the port-turn cost chosen on 60 traffic maps of seed 7002, docs/baselines.md)
+        return RolloutPlanner(env, ColregsVelocityObstaclePolicy.from_env(env, current_aware=True),
+                              port_turn_cost=20.0)
     raise ValueError(f"unknown traffic baseline {name!r} (known: {', '.join(TRAFFIC_BUILTINS)})")
