@@ -139,6 +139,8 @@ class RolloutPlanner(TensorDictModuleBase):
         self.plan = torch.zeros(n, horizon, 2, device=env.device)
         #: boats that searched at the last step (a diagnostic)
         self.searched = torch.zeros(n, dtype=torch.bool, device=env.device)
+        #: radians each row of the last simulated batch turned to port while giving way
+        self.port_turn = torch.zeros(rows, device=env.device)
 
     def simulate(self, state: dict, observed: TensorDictBase, boats: torch.Tensor,
                  noise: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, dict | None]:
@@ -147,6 +149,8 @@ class RolloutPlanner(TensorDictModuleBase):
         input td) and sailing the base action plus ``noise[r, t]`` for ``horizon`` steps
         (``R = rows``). ``base_state``: a stateful base's state after its first step (rows ``r``),
         None for a stateless one; the base's own state is left as it was."""
+        # The model is this planner's own env: its state is set row by row and it is stepped with
+        # ``_step`` (no reset, no spec checks: the futures end where the horizon does).
         model, base = self.model, self.base
         model.set_sim_state(dict({k: state[k][boats] for k in model._state_keys}, _rng=model._rng.get_state()))
         stateful = hasattr(base, "get_tracks")

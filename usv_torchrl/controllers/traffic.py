@@ -10,7 +10,8 @@ name                       policy                                               
 ``apf_moving``             :class:`MovingPotentialFieldPolicy`, ``apf_route`` gains  route-guided
 ``path_follower_replan``   :class:`ReplanningPathFollower`                          plain
 ``vo_rollout``             :class:`RolloutPlanner` over ``vo_current``              as vo_current
-``vo_colregs_rollout``     :class:`RolloutPlanner` over ``vo_colregs``              as vo_current
+``vo_colregs_rollout``     :class:`RolloutPlanner` over ``vo_colregs``, port-turn   as vo_current
+                           cost 20 per rad
 =========================  ======================================================  ==============
 
 All see ``TRAFFIC_K_VESSELS`` vessel slots (the random traffic suites have up to 8 vessels per
