@@ -139,30 +139,30 @@ class RolloutPlanner(TensorDictModuleBase):
         self.plan = torch.zeros(n, horizon, 2, device=env.device)
         #: boats that searched at the last step (a diagnostic)
         self.searched = torch.zeros(n, dtype=torch.bool, device=env.device)
-        #: radians each row of the last simulated batch turned to port while giving way
-        self.port_turn = torch.zeros(rows, device=env.device)
 
     def simulate(self, state: dict, observed: TensorDictBase, boats: torch.Tensor,
-                 noise: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, dict | None]:
-        """``(score [R], first_action [R, 2], base_state)`` of model rows ``r`` starting from the
+                 noise: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, dict | None, torch.Tensor]:
+        """``(score [R], first_action [R, 2], base_state, port_turn [R])`` of model rows ``r`` starting from the
         state of boat ``boats[r]`` (``state``: ``env.get_sim_state()``, ``observed``: the boats'
         input td) and sailing the base action plus ``noise[r, t]`` for ``horizon`` steps
         (``R = rows``). ``base_state``: a stateful base's state after its first step (rows ``r``),
-        None for a stateless one; the base's own state is left as it was."""
+        None for a stateless one; the base's own state is left as it was. ``port_turn``: the radians
+        each future turned to port while giving way (zero without ``port_turn_cost``)."""
         # The model is this planner's own env: its state is set row by row and it is stepped with
         # ``_step`` (no reset, no spec checks: the futures end where the horizon does).
         model, base = self.model, self.base
-        model.set_sim_state(dict({k: state[k][boats] for k in model._state_keys}, _rng=model._rng.get_state()))
+        # (the generator's state is the env's: the model never resets, so it draws nothing)
+        model.set_sim_state({k: v if k in ("_rng", "_pool_limit") else v[boats] for k, v in state.items()})
         stateful = hasattr(base, "get_tracks")
         if stateful:
             saved = base.get_tracks()
             base.set_tracks(None if saved is None else {k: v[boats] for k, v in saved.items()})
-        td = observed.select(*self.base_keys).apply(lambda x: x[boats], batch_size=[boats.shape[0]])
+        td = observed.select(*self.base_keys)[boats]
         scale = model.config.obs_scale
         alive = torch.ones(boats.shape[0], dtype=torch.bool, device=noise.device)
         score = torch.zeros(boats.shape[0], device=noise.device)
         first = after_first = None
-        self.port_turn = torch.zeros(boats.shape[0], device=noise.device)
+        port_turn = torch.zeros(boats.shape[0], device=noise.device)
         for t in range(self.horizon):
             action = (base(td).get("action") + noise[:, t]).clamp(-1.0, 1.0)
             if first is None:
@@ -176,17 +176,17 @@ class RolloutPlanner(TensorDictModuleBase):
                 score = score - torch.where(alive & near, self.near_miss_cost, 0.0)
             if self.port_turn_cost and "colregs_port_turn" in out.get("reward_terms").keys():
                 port = -out.get(("reward_terms", "colregs_port_turn"))[:, 0]  # rad
-                self.port_turn = self.port_turn + torch.where(alive, port, 0.0)
+                port_turn = port_turn + torch.where(alive, port, 0.0)
             score = score + torch.where(alive & success, _EVENT + self.horizon - t, 0.0)
             score = score + torch.where(alive & hit, -_EVENT + t, 0.0)
             ended = alive & out.get("done")[:, 0]
             truncated = ended & ~success & ~hit  # the episode's step limit: scored as still going
             score = score - torch.where(truncated, obs[:, 4] * scale, 0.0)
             alive = alive & ~ended
-        score = score - torch.where(alive, obs[:, 4] * scale, 0.0) - self.port_turn_cost * self.port_turn
+        score = score - torch.where(alive, obs[:, 4] * scale, 0.0) - self.port_turn_cost * port_turn
         if stateful:
             base.set_tracks(saved)
-        return score, first, after_first
+        return score, first, after_first, port_turn
 
     def candidates(self, committed: torch.Tensor) -> torch.Tensor:
         """The ``samples`` perturbation sequences ``[B, samples, horizon, 2]`` of boats whose committed
@@ -209,12 +209,12 @@ class RolloutPlanner(TensorDictModuleBase):
         state = env.get_sim_state()
         self.plan = torch.where((state["_steps"] == 0).view(-1, 1, 1), 0.0, self.plan)  # a new episode
         everyone = torch.arange(self.rows, device=self.plan.device) % n  # row r checks boat r mod N
-        score, first, base_state = self.simulate(state, tensordict, everyone, self.plan[everyone])
+        score, first, base_state, port_turn = self.simulate(state, tensordict, everyone, self.plan[everyone])
         action = first[:n].clone()
         plan = self.plan
         risky = score[:n] < -_EVENT / 2
         if self.port_turn_cost:
-            risky = risky | (self.port_turn[:n] > math.radians(5.0))
+            risky = risky | (port_turn[:n] > math.radians(5.0))
         searching = torch.nonzero(risky, as_tuple=True)[0]
         self.searched = torch.zeros(n, dtype=torch.bool, device=self.plan.device)
         self.searched[searching] = True
@@ -226,7 +226,7 @@ class RolloutPlanner(TensorDictModuleBase):
             flat = noise.flatten(0, 1)
             boats = torch.cat((boats, boats[:1].expand(pad)))
             flat = torch.cat((flat, flat[:1].expand(pad, -1, -1)))
-            score, first, _ = self.simulate(state, tensordict, boats, flat)
+            score, first, _, _ = self.simulate(state, tensordict, boats, flat)
             best = score[: chunk.shape[0] * self.samples].view(-1, self.samples).argmax(-1)  # [b]
             pick = torch.arange(chunk.shape[0], device=best.device) * self.samples + best
             action[chunk] = first[pick]
