@@ -46,11 +46,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import NamedTuple
 
 import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
+from usv_torchrl.controllers.colregs_duties import ColregsDuties
 from usv_torchrl.envs.usv_env import USVEnv
 from usv_torchrl.scenario import Scenario
 
@@ -71,6 +73,18 @@ def predicted_scenarios(scenarios) -> list[Scenario]:
                         for v in s.vessels)
         out.append(dataclasses.replace(s, vessels=vessels))
     return out
+
+
+class Future(NamedTuple):
+    """What :meth:`RolloutPlanner.simulate` found of each model row's future (``[R]`` each)."""
+
+    score: torch.Tensor
+    first: torch.Tensor  #: the first action [R, 2]
+    base_state: dict | None  #: a stateful base's state after its first step; None for a stateless one
+    port_turn: torch.Tensor  #: radians turned to port while giving way (zero without ``port_turn_cost``)
+    #: radians beyond ``no_port_tolerance_deg`` to port of an encounter's course before its pass,
+    #: summed over the steps (zero without ``no_port_cost``)
+    rule_port: torch.Tensor
 
 
 class RolloutPlanner(TensorDictModuleBase):
@@ -104,7 +118,8 @@ class RolloutPlanner(TensorDictModuleBase):
     def __init__(self, env: USVEnv, base, *, horizon: int = 20, samples: int = 32, rows: int | None = None,
                  noise_std: float = 1.0, block: int = 4, vessel_margin: float = 1.0,
                  near_miss_cost: float = 1.0, seed: int = 0, out_key: str = "action",
-                 port_turn_cost: float = 0.0) -> None:
+                 port_turn_cost: float = 0.0, stand_on: bool = False, no_port_cost: float = 0.0,
+                 no_port_tolerance_deg: float = 5.0) -> None:
         super().__init__()
         self.out_keys = [out_key]
         fixed = 2 + len(self.BIASES)
@@ -112,7 +127,8 @@ class RolloutPlanner(TensorDictModuleBase):
             if not (isinstance(value, int) and not isinstance(value, bool) and value >= low):
                 raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
         for name, value in (("noise_std", noise_std), ("vessel_margin", vessel_margin),
-                            ("near_miss_cost", near_miss_cost), ("port_turn_cost", port_turn_cost)):
+                            ("near_miss_cost", near_miss_cost), ("port_turn_cost", port_turn_cost),
+                            ("no_port_cost", no_port_cost), ("no_port_tolerance_deg", no_port_tolerance_deg)):
             if not value >= 0:
                 raise ValueError(f"{name} must be >= 0, got {value!r}")
         n = env.batch_size[0]
@@ -139,15 +155,27 @@ class RolloutPlanner(TensorDictModuleBase):
         self.plan = torch.zeros(n, horizon, 2, device=env.device)
         #: boats that searched at the last step (a diagnostic)
         self.searched = torch.zeros(n, dtype=torch.bool, device=env.device)
+        #: the stand-on duties (rule 17(a)(i)) the planner keeps where the model says it safely can
+        self.duty, self.stand_on = None, bool(stand_on)
+        self.no_port_cost, self.no_port_tolerance = float(no_port_cost), math.radians(no_port_tolerance_deg)
+        if stand_on and not hasattr(base, "command"):
+            raise ValueError("stand_on needs a base with command(observation, heading, speed) "
+                             "(a velocity-obstacle planner)")
+        if (stand_on or self.no_port_cost) and any(s.vessels for s in env.scenarios):  # no vessels, no duties
+            self.duty = ColregsDuties(env, horizon=horizon)
+        #: boats that kept a stand-on hold at the last step (a diagnostic)
+        self.held = torch.zeros(n, dtype=torch.bool, device=env.device)
 
-    def simulate(self, state: dict, observed: TensorDictBase, boats: torch.Tensor,
-                 noise: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, dict | None, torch.Tensor]:
-        """``(score [R], first_action [R, 2], base_state, port_turn [R])`` of model rows ``r`` starting from the
+    def simulate(self, state: dict, observed: TensorDictBase, boats: torch.Tensor, noise: torch.Tensor,
+                 hold: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None = None,
+                 duties: dict[str, torch.Tensor] | None = None) -> Future:
+        """The :class:`Future` of model rows ``r`` starting from the
         state of boat ``boats[r]`` (``state``: ``env.get_sim_state()``, ``observed``: the boats'
         input td) and sailing the base action plus ``noise[r, t]`` for ``horizon`` steps
-        (``R = rows``). ``base_state``: a stateful base's state after its first step (rows ``r``),
-        None for a stateless one; the base's own state is left as it was. ``port_turn``: the radians
-        each future turned to port while giving way (zero without ``port_turn_cost``)."""
+        (``R = rows``); the base's own state is left as it was. ``hold``: ``(heading, speed, steps)``,
+        each ``[R]``: row ``r`` keeps that course (world, rad) and speed for its first ``steps[r]``
+        steps (the base's ``command``) instead of the base's action. ``duties``: the ``[R, V]``
+        tensors of :meth:`ColregsDuties.passing` (rows ``r``), for ``no_port_cost``."""
         # The model is this planner's own env: its state is set row by row and it is stepped with
         # ``_step`` (no reset, no spec checks: the futures end where the horizon does).
         model, base = self.model, self.base
@@ -163,8 +191,15 @@ class RolloutPlanner(TensorDictModuleBase):
         score = torch.zeros(boats.shape[0], device=noise.device)
         first = after_first = None
         port_turn = torch.zeros(boats.shape[0], device=noise.device)
+        rule_port = torch.zeros_like(port_turn)
+        if duties is not None:
+            distance, passed = duties["distance"], torch.zeros_like(duties["no_port"])
         for t in range(self.horizon):
             action = (base(td).get("action") + noise[:, t]).clamp(-1.0, 1.0)
+            if hold is not None:
+                turn = torch.remainder(hold[0] - td.get("heading").reshape(-1) + math.pi, 2 * math.pi) - math.pi
+                kept = base.command(td.get("observation"), turn, hold[1])
+                action = torch.where((t < hold[2]).unsqueeze(-1), kept, action)
             if first is None:
                 first, after_first = action, base.get_tracks() if stateful else None
             out = model._step(TensorDict({"action": action}, batch_size=[boats.shape[0]]))
@@ -177,16 +212,24 @@ class RolloutPlanner(TensorDictModuleBase):
             if self.port_turn_cost and "colregs_port_turn" in out.get("reward_terms").keys():
                 port = -out.get(("reward_terms", "colregs_port_turn"))[:, 0]  # rad
                 port_turn = port_turn + torch.where(alive, port, 0.0)
+            if duties is not None:  # the rules until each encounter's pass (ColregsDuties.passing)
+                now = (out.get("vessel_position") - out.get("position").unsqueeze(-2)).norm(dim=-1)
+                passed, distance = passed | (now > distance), now  # the range opened: past the pass
+                heading = out.get("heading").reshape(-1, 1)
+                port = torch.remainder(heading - duties["course"] + math.pi, 2 * math.pi) - math.pi
+                over = torch.where(duties["no_port"] & ~passed, port - self.no_port_tolerance, 0.0)
+                rule_port = rule_port + torch.where(alive, over.clamp_min(0.0).amax(-1), 0.0)
             score = score + torch.where(alive & success, _EVENT + self.horizon - t, 0.0)
             score = score + torch.where(alive & hit, -_EVENT + t, 0.0)
             ended = alive & out.get("done")[:, 0]
             truncated = ended & ~success & ~hit  # the episode's step limit: scored as still going
             score = score - torch.where(truncated, obs[:, 4] * scale, 0.0)
             alive = alive & ~ended
-        score = score - torch.where(alive, obs[:, 4] * scale, 0.0) - self.port_turn_cost * port_turn
+        score = score - torch.where(alive, obs[:, 4] * scale, 0.0) - self.port_turn_cost * port_turn \
+            - self.no_port_cost * rule_port
         if stateful:
             base.set_tracks(saved)
-        return score, first, after_first, port_turn
+        return Future(score, first, after_first, port_turn, rule_port)
 
     def candidates(self, committed: torch.Tensor) -> torch.Tensor:
         """The ``samples`` perturbation sequences ``[B, samples, horizon, 2]`` of boats whose committed
@@ -209,13 +252,26 @@ class RolloutPlanner(TensorDictModuleBase):
         state = env.get_sim_state()
         self.plan = torch.where((state["_steps"] == 0).view(-1, 1, 1), 0.0, self.plan)  # a new episode
         everyone = torch.arange(self.rows, device=self.plan.device) % n  # row r checks boat r mod N
-        score, first, base_state, port_turn = self.simulate(state, tensordict, everyone, self.plan[everyone])
-        action = first[:n].clone()
-        plan = self.plan
-        risky = score[:n] < -_EVENT / 2
+        duties = None
+        if self.duty is not None:
+            self.duty.update(state)
+            if self.no_port_cost:
+                duties = self.duty.passing()
+
+        def rows_of(boats):  # the duties of the model rows' boats
+            return None if duties is None else {k: v[boats] for k, v in duties.items()}
+
+        keep, kept_action = self._hold(state, tensordict, everyone, rows_of(everyone))
+        check = self.simulate(state, tensordict, everyone, self.plan[everyone], duties=rows_of(everyone))
+        action = torch.where(keep.unsqueeze(-1), kept_action, check.first[:n])
+        # a hold kept: the base after it, and no search
+        plan = torch.where(keep.view(-1, 1, 1), 0.0, self.plan)
+        risky = check.score[:n] < -_EVENT / 2
         if self.port_turn_cost:
-            risky = risky | (port_turn[:n] > math.radians(5.0))
-        searching = torch.nonzero(risky, as_tuple=True)[0]
+            risky = risky | (check.port_turn[:n] > math.radians(5.0))
+        if self.no_port_cost:
+            risky = risky | (check.rule_port[:n] > 0.0)
+        searching = torch.nonzero(risky & ~keep, as_tuple=True)[0]
         self.searched = torch.zeros(n, dtype=torch.bool, device=self.plan.device)
         self.searched[searching] = True
         per_pass = self.rows // self.samples
@@ -226,15 +282,35 @@ class RolloutPlanner(TensorDictModuleBase):
             flat = noise.flatten(0, 1)
             boats = torch.cat((boats, boats[:1].expand(pad)))
             flat = torch.cat((flat, flat[:1].expand(pad, -1, -1)))
-            score, first, _, _ = self.simulate(state, tensordict, boats, flat)
-            best = score[: chunk.shape[0] * self.samples].view(-1, self.samples).argmax(-1)  # [b]
+            future = self.simulate(state, tensordict, boats, flat, duties=rows_of(boats))
+            best = future.score[: chunk.shape[0] * self.samples].view(-1, self.samples).argmax(-1)  # [b]
             pick = torch.arange(chunk.shape[0], device=best.device) * self.samples + best
-            action[chunk] = first[pick]
+            action[chunk] = future.first[pick]
             plan = plan.index_copy(0, chunk, noise[torch.arange(chunk.shape[0]), best])
         # the chosen sequences, one step on; a stateful base as its first step of the check left it
         # (the same for every candidate: the perturbation is added after it)
         self.plan = torch.cat((plan[:, 1:], torch.zeros_like(plan[:, :1])), 1)
-        if base_state is not None:
-            self.base.set_tracks({k: v[:n] for k, v in base_state.items()})
+        if check.base_state is not None:
+            self.base.set_tracks({k: v[:n] for k, v in check.base_state.items()})
         tensordict.set(self.out_keys[0], action)
         return tensordict
+
+    def _hold(self, state: dict, observed: TensorDictBase, everyone: torch.Tensor,
+              duties) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(keep [N], action [N, 2])``: the boats that keep a stand-on hold, and its first action.
+        Each boat that must keep its course and speed (``stand_on``; :class:`ColregsDuties`) sails
+        them in the model for the steps the duty lasts, then the base; where that future does not
+        collide, the hold is kept. ``everyone``: the model rows' boats (of the check)."""
+        n = self.env.batch_size[0]
+        self.held = torch.zeros(n, dtype=torch.bool, device=self.plan.device)
+        none = (self.held, torch.zeros(n, 2, device=self.plan.device))
+        if not self.stand_on or self.duty is None:
+            return none
+        required, heading, speed, steps = self.duty.hold()
+        if not bool(required.any()):
+            return none
+        hold = (heading[everyone], speed[everyone], steps[everyone])
+        future = self.simulate(state, observed, everyone, torch.zeros_like(self.plan[everyone]), hold=hold,
+                               duties=duties)
+        self.held = required & (future.score[:n] > -_EVENT / 2)
+        return self.held, future.first[:n]

@@ -10,8 +10,8 @@ name                       policy                                               
 ``apf_moving``             :class:`MovingPotentialFieldPolicy`, ``apf_route`` gains  route-guided
 ``path_follower_replan``   :class:`ReplanningPathFollower`                          plain
 ``vo_rollout``             :class:`RolloutPlanner` over ``vo_current``              as vo_current
-``vo_colregs_rollout``     :class:`RolloutPlanner` over ``vo_colregs``, port-turn   as vo_current
-                           cost 20 per rad
+``vo_colregs_rollout``     :class:`RolloutPlanner` over ``vo_colregs``, keeping     as vo_current
+                           the rules' duties (stand-on hold, no port turn)
 =========================  ======================================================  ==============
 
 All see ``TRAFFIC_K_VESSELS`` vessel slots (the random traffic suites have up to 8 vessels per
@@ -67,7 +67,9 @@ def traffic_policy(name: str, env):
     if name == "vo_rollout":
         return RolloutPlanner(env, VelocityObstaclePolicy.from_env(env, current_aware=True))
     if name == "vo_colregs_rollout":
-        # (the port-turn cost chosen on 60 traffic maps of seed 7002, docs/baselines.md)
+        # keeping the rules' duties as the metrics judge them (the stand-on hold, no port turn of an
+        # encounter's course until its pass), near misses 5 a step: the costs chosen on the traffic
+        # maps of seed 7002, the port-turn cost on 60 of them (docs/baselines.md)
         return RolloutPlanner(env, ColregsVelocityObstaclePolicy.from_env(env, current_aware=True),
-                              port_turn_cost=20.0)
+                              port_turn_cost=20.0, stand_on=True, no_port_cost=20.0, near_miss_cost=5.0)
     raise ValueError(f"unknown traffic baseline {name!r} (known: {', '.join(TRAFFIC_BUILTINS)})")

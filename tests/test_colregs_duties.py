@@ -1,0 +1,202 @@
+"""The rules' duties tracked online (``usv_torchrl.controllers.colregs_duties``), on scripted tracks.
+
+As in ``test_encounters.py``: the boat sails east from (0, 0) at 1 m/s, one step per second, and a
+vessel of radius 0.3 crossing at 1 m/s meets it at (20, 0) at t = 20 s, so the TCPA at step t is
+``20 - t``. The collision course is within the 30 m detection range and 30 s from step 0, so the
+online duty begins there (the metrics' beginning is the risk at TCPA 15 s, step 5; holding from
+step 0 keeps that too), and a stand-on boat may act from step 10 (TCPA 10 s).
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from types import SimpleNamespace
+
+import pytest
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+
+from usv_torchrl.controllers.colregs_duties import ColregsDuties
+from usv_torchrl.controllers.colregs_vo import ColregsVelocityObstaclePolicy
+from usv_torchrl.controllers.rollout import RolloutPlanner
+from usv_torchrl.controllers.traffic import traffic_env_options
+from usv_torchrl.envs.first_episode import make_suite_env
+from usv_torchrl.evaluate import default_env_options
+from usv_torchrl.evaluation.encounters import EncounterRules
+from usv_torchrl.scenario import Scenario, Vessel
+
+
+def vessel_from(course_deg: float, meet=(20.0, 0.0), at: float = 20.0) -> Vessel:
+    """A vessel at 1 m/s on ``course_deg`` that reaches ``meet`` at ``at`` s."""
+    c = math.radians(course_deg)
+    return Vessel((meet[0] - at * math.cos(c), meet[1] - at * math.sin(c)), course_deg, 1.0, 0.3)
+
+
+def scripted(vessels: list[Vessel], headings: dict[int, float] | None = None):
+    """``(duties, states)``: a duty tracker for one boat among ``vessels`` and the sim states of the
+    scripted tracks, steps 0-24 (the boat's heading in rad from ``headings`` {step: rad}, 0 otherwise;
+    its positions stay on the x axis: only the bookkeeping of headings is checked with them)."""
+    scenario = SimpleNamespace(vessels=vessels)
+    env = SimpleNamespace(limits=SimpleNamespace(dt=1.0), device="cpu", scenarios=[scenario])
+    duties = ColregsDuties(env)
+    states, heading = [], 0.0
+    for t in range(25):
+        heading = (headings or {}).get(t, heading)
+        q = [[v.start[0] + t * math.cos(math.radians(v.heading_deg)),
+              v.start[1] + t * math.sin(math.radians(v.heading_deg))] for v in vessels]
+        states.append({
+            "_position": torch.tensor([[float(t), 0.0]]), "_heading": torch.tensor([heading]),
+            "_speed": torch.tensor([1.0]), "_steps": torch.tensor([t]), "_map_index": torch.tensor([0]),
+            "_vessel_position": torch.tensor([q]),
+            "_vessel_heading": torch.tensor([[math.radians(v.heading_deg) for v in vessels]]),
+        })
+    return duties, states
+
+
+def test_the_thresholds_are_the_metrics():
+    defaults = EncounterRules()
+    params = inspect.signature(ColregsDuties.__init__).parameters
+    for name in ("detection_range", "risk_horizon", "escape_horizon", "safety_domain", "action_distance",
+                 "stand_on_action_time", "min_alteration_deg"):
+        assert params[name].default == getattr(defaults, name), name
+
+
+def test_a_stand_on_boat_holds_until_action_is_permitted():
+    duties, states = scripted([vessel_from(-90.0)])  # from the port side: the boat stands on
+    for t, state in enumerate(states[:12]):
+        duties.update(state)
+        required, heading, speed, steps = duties.hold()
+        assert required.tolist() == [t < 10], t  # state 10: TCPA 10 s with the risk left, action permitted
+        if t < 10:
+            assert (heading.item(), speed.item()) == (0.0, 1.0)
+            # the held line reaches the first permitted state (TCPA 10 s) after 10 - t steps
+            assert steps.tolist() == [10 - t], t
+        else:
+            assert steps.tolist() == [0]
+
+
+def test_keeping_out_of_the_way_of_another_suspends_the_hold_and_moves_its_course():
+    # a vessel from starboard passes 0.5 m off at step 8 (give way: the boat keeps out of its way
+    # until the pass); the boat's heading is 0.05 rad from step 5 on
+    give_way = Vessel((8.0, -7.5), 90.0, 1.0, 0.3)
+    duties, states = scripted([vessel_from(-90.0), give_way], headings={5: 0.05})
+    for t, state in enumerate(states[:11]):
+        duties.update(state)
+        required, heading, _, _ = duties.hold()
+        # the range to the give-way vessel opens after step 8: its encounter is passed at state 9;
+        # action is permitted from state 10 (TCPA 10 s)
+        assert required.tolist() == [t == 9], t
+        if t == 9:  # the course to keep is the one after the suspension, not the beginning's
+            assert heading.item() == pytest.approx(0.05)
+
+
+def test_no_port_turn_from_the_beginnings_course_until_the_pass():
+    overtaken = Vessel((-10.0, 0.5), 0.0, 2.0, 0.3)  # faster, from astern: the boat is overtaken
+    duties, states = scripted([vessel_from(90.0), overtaken], headings={3: 0.2})
+    for t, state in enumerate(states[:23]):
+        duties.update(state)
+        passing = duties.passing()
+        # the give-way encounter (from starboard) until its pass at step 20 (passed at state 21)
+        assert passing["no_port"][0].tolist() == [t <= 20, False], t
+        assert passing["course"][0, 0].item() == 0.0  # the course of step 0, the beginning
+        assert passing["distance"][0, 0].item() == pytest.approx(math.dist(state["_position"][0].tolist(),
+                                                                          state["_vessel_position"][0, 0].tolist()))
+
+
+def test_the_duties_start_over_with_each_episode():
+    duties, states = scripted([vessel_from(-90.0)])
+    for state in states[:3]:
+        duties.update(state)
+    again = dict(states[12], _steps=torch.tensor([0]))  # a new episode at step 12's geometry
+    duties.update(again)
+    assert duties.state["begun"].tolist() == [[True]]  # begun afresh (TCPA 8 s)
+    assert duties.hold()[0].tolist() == [False]  # and permitted at once: TCPA <= 10 s with the risk
+
+
+class PortTurner(TensorDictModuleBase):
+    """A base that sails straight on at full throttle for ``after`` steps, then turns to port."""
+
+    in_keys = ["observation", "step_count"]
+    out_keys = ["action"]
+
+    def __init__(self, after: int = 0):
+        super().__init__()
+        self.after = after
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        obs, step = td.get("observation"), td.get("step_count").reshape(-1)
+        steer = torch.where(step >= self.after, 0.3, 0.0)
+        td.set("action", torch.stack((steer, torch.ones_like(obs[:, 0])), -1))
+        return td
+
+
+class HoldingPortTurner(PortTurner):
+    """The port turner with the COLREG planner's ``command`` (what a hold is sailed with)."""
+
+    def __init__(self, env, after: int = 0):
+        super().__init__(after)
+        self.planner = ColregsVelocityObstaclePolicy.from_env(env)
+
+    def command(self, obs, heading, speed):
+        return self.planner.command(obs, heading, speed)
+
+
+#: a vessel from the port side on a collision course with the boat on its way east (CPA about
+#: 0.7 m between centres some 20 s ahead)
+STAND_ON = Scenario(size=(40, 40), start=(2, 20), goal=(38, 20), name="stand_on",
+                    vessels=(Vessel((22, 39), -90, 1.0, 0.5),)).validate()
+
+
+def test_the_planner_keeps_a_stand_on_hold_where_its_base_would_turn():
+    options = traffic_env_options("vo_colregs_rollout", default_env_options())
+
+    def sail(stand_on):
+        env = make_suite_env([STAND_ON], options)
+        planner = RolloutPlanner(env, HoldingPortTurner(env, after=4), stand_on=stand_on)
+        td, held, headings = env.reset(), [], []
+        for _ in range(8):
+            td = planner(td)
+            held.append(bool(planner.held[0]))
+            td = env.step(td)["next"]
+            headings.append(float(td.get("heading").reshape(-1)[0]))
+        return held, headings, planner
+
+    held, headings, planner = sail(True)
+    assert all(held[2:])  # the duty begins once the boat is under way, and lasts (TCPA > 10 s)
+    ref = planner.duty.state["ref_heading"][0, 0].item()
+    assert max(abs(h - ref) for h in headings) < math.radians(10.0)
+    _, turned, _ = sail(False)
+    assert turned[-1] - turned[0] > math.radians(10.0)  # the base alone turns to port
+
+
+def test_a_port_turn_of_an_encounters_course_is_searched_and_turned_less():
+    options = traffic_env_options("vo_colregs_rollout", default_env_options())
+    give_way = Scenario(size=(40, 40), start=(2, 20), goal=(38, 20), name="give_way",
+                        vessels=(Vessel((22, 1), 90, 1.0, 0.5),)).validate()  # STAND_ON mirrored: from starboard
+    env = make_suite_env([give_way], options)
+    planner = RolloutPlanner(env, PortTurner(after=4), no_port_cost=20.0)
+    td, searched = env.reset(), []
+    for t in range(8):
+        td = planner(td)
+        searched.append(bool(planner.searched[0]))
+        if t >= 4:  # the base turns to port of the encounter's course: the committed way out turns less
+            assert td.get("action")[0, 0] < 0.3, t
+        td = env.step(td)["next"]
+    # straight on until the encounter begins (step 2, under way); its future (the base's port turn
+    # from step 4) is searched then, and the way out found is kept
+    assert searched == [False, False, True, False, False, False, False, False]
+
+
+def test_duties_are_refused_or_skipped_where_they_cannot_apply():
+    options = traffic_env_options("vo_colregs_rollout", default_env_options())
+    env = make_suite_env([STAND_ON], options)
+    with pytest.raises(ValueError, match=r"stand_on needs a base with command\(observation, heading, speed\)"):
+        RolloutPlanner(env, PortTurner(), stand_on=True)
+    with pytest.raises(ValueError, match="no_port_cost must be >= 0, got -1.0"):
+        RolloutPlanner(env, PortTurner(), no_port_cost=-1.0)
+    plain = make_suite_env([Scenario(size=(20, 20), start=(2, 10), goal=(18, 10)).validate()], options)
+    assert RolloutPlanner(plain, HoldingPortTurner(plain), stand_on=True, no_port_cost=20.0).duty is None
+    with pytest.raises(ValueError, match="ColregsDuties needs maps with vessels"):
+        ColregsDuties(plain)

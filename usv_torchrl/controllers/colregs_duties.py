@@ -1,0 +1,195 @@
+"""The duties of rules 14, 15 and 17, tracked online as the COLREG metrics judge them afterwards.
+
+A planner that keeps the rules must know, at every step, which duties it has and against which
+course: whether it must keep its course and speed (rule 17(a)(i)) and which ones, and from which
+course it must not turn to port (rules 14, 15, 17(c)). The metrics
+(``usv_torchrl.evaluation.encounters``, ``docs/metrics.md``) judge a whole episode afterwards,
+and the COLREG planner's own encounter tracks (``usv_torchrl.controllers.colregs_vo``) begin,
+end and suspend with thresholds of their own.
+:class:`ColregsDuties` follows the metrics' definitions step by step, batched over boats and
+vessels, from the state of the env it watches (the boat's and the vessels' positions and headings;
+velocities are each state's last displacement over ``dt``, as the metrics take them):
+
+* an encounter with a vessel **begins** at the first step of a collision course (hull clearance
+  at the CPA below ``safety_domain``, the vessel within ``detection_range``) with
+  ``0 < TCPA <= escape_horizon``: the metrics' beginning (``risk_horizon``) or, earlier, that of an
+  escape, which the metrics judge from its first step too. Its role is fixed then
+  (``usv_torchrl.envs.colregs.classify_encounter``), and so are the course and speed to keep;
+* it is **passed** at the first step after which the clearance grows;
+* a stand-on role (``crossing_stand_on``, ``overtaken``) must **hold** from the beginning until
+  action is **permitted**, at the first step with the hull clearance within ``action_distance`` or a
+  risk of collision (TCPA within ``risk_horizon``) with ``TCPA <= stand_on_action_time``;
+* a step with a duty to keep out of the way (an encounter under way as ``head_on``,
+  ``crossing_give_way`` or ``overtaking``) **suspends** the hold, and the course and speed to keep
+  after it are those of the next step;
+* from the beginning to the pass, a ``head_on``, ``crossing_give_way`` or ``crossing_stand_on``
+  boat must **not turn to port** of the course it had at the beginning by ``min_alteration_deg``
+  or more (the metrics' ``port alteration``).
+
+:meth:`ColregsDuties.passing` gives these courses per vessel; :meth:`ColregsDuties.hold` gives,
+per boat, whether a hold is required now, the course and speed to keep, and for how many more
+steps at most, predicted along the held line at constant velocities (the number of steps the boat
+would sail before the first state at which action is permitted).
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+from usv_torchrl.envs.colregs import Encounter, classify_encounter, encounter_angles
+from usv_torchrl.envs.vessels import closest_approach
+
+__all__ = ["ColregsDuties"]
+
+_STAND_ON = (int(Encounter.CROSSING_STAND_ON), int(Encounter.OVERTAKEN))
+_KEEP_OUT = (int(Encounter.HEAD_ON), int(Encounter.CROSSING_GIVE_WAY), int(Encounter.OVERTAKING))
+_NO_PORT = (int(Encounter.HEAD_ON), int(Encounter.CROSSING_GIVE_WAY), int(Encounter.CROSSING_STAND_ON))
+
+
+def _isin(role: torch.Tensor, roles: tuple[int, ...]) -> torch.Tensor:
+    return torch.stack([role == r for r in roles]).any(0)
+
+
+class ColregsDuties:
+    """Each boat's duties in ``env`` (module docstring); call :meth:`update` once per step,
+    with the env's state, before reading :meth:`hold`.
+
+    The thresholds are the metrics' (``usv_torchrl.evaluation.encounters.EncounterRules``; a test
+    keeps them equal). ``horizon``: the most steps :meth:`hold` predicts ahead.
+    """
+
+    def __init__(self, env, *, horizon: int = 20, detection_range: float = 30.0, risk_horizon: float = 15.0,
+                 escape_horizon: float = 30.0, safety_domain: float = 1.0, action_distance: float = 2.0,
+                 stand_on_action_time: float = 10.0, min_alteration_deg: float = 10.0) -> None:
+        if not (isinstance(horizon, int) and horizon >= 1):
+            raise ValueError(f"horizon must be an int >= 1, got {horizon!r}")
+        self.env, self.horizon, self.dt = env, horizon, float(env.limits.dt)
+        self.detection_range, self.risk_horizon, self.escape_horizon = detection_range, risk_horizon, escape_horizon
+        self.safety_domain, self.action_distance = safety_domain, action_distance
+        self.stand_on_action_time = stand_on_action_time
+        self.min_alteration = math.radians(min_alteration_deg)
+        dev = env.device
+        v = max((len(s.vessels) for s in env.scenarios), default=0)
+        if v == 0:
+            raise ValueError("ColregsDuties needs maps with vessels")
+        # per map: each vessel's hull radius and speed, and which slots hold one
+        self.radius = torch.zeros(len(env.scenarios), v, device=dev)
+        self.speed = torch.zeros_like(self.radius)
+        self.present = torch.zeros_like(self.radius, dtype=torch.bool)
+        for i, s in enumerate(env.scenarios):
+            for j, vessel in enumerate(s.vessels):
+                self.radius[i, j], self.speed[i, j], self.present[i, j] = vessel.radius, vessel.speed, True
+        self.state: dict[str, torch.Tensor] | None = None
+
+    def _kinematics(self, sim: dict) -> dict:
+        """Positions, velocities (the last step's displacement; at an episode's first state the
+        present heading and speed) and courses of the boats and the vessels."""
+        p, q, heading = sim["_position"], sim["_vessel_position"][:, : self.radius.shape[1]], sim["_heading"]
+        maps = sim["_map_index"]
+        fresh = sim["_steps"] == 0
+        v_now = sim["_speed"].unsqueeze(-1) * torch.stack((heading.cos(), heading.sin()), -1)
+        vh = sim["_vessel_heading"][:, : self.radius.shape[1]]
+        w_now = self.speed[maps].unsqueeze(-1) * torch.stack((vh.cos(), vh.sin()), -1)
+        prev = self.state
+        if prev is None or prev["p"].shape != p.shape:
+            v, w = v_now, w_now
+        else:
+            v = torch.where(fresh.unsqueeze(-1), v_now, (p - prev["p"]) / self.dt)
+            w = torch.where(fresh.view(-1, 1, 1), w_now, (q - prev["q"]) / self.dt)
+        return dict(p=p, q=q, v=v, w=w, heading=heading, maps=maps, fresh=fresh)
+
+    def update(self, sim: dict) -> None:
+        """Advance the duties to the env's present state (``env.get_sim_state()``)."""
+        k = self._kinematics(sim)
+        p, q, v, w, maps, fresh = k["p"], k["q"], k["v"], k["w"], k["maps"], k["fresh"]
+        radius, present = self.radius[maps], self.present[maps]
+        offset = q - p.unsqueeze(1)
+        clearance = offset.norm(dim=-1) - radius
+        dcpa, tcpa = closest_approach(offset, w - v.unsqueeze(1))
+        course = (clearance <= self.detection_range) & (dcpa - radius < self.safety_domain) & (tcpa > 0) & present
+        risk = course & (tcpa <= self.risk_horizon)
+        speed = v.norm(dim=-1)
+        prev = self.state
+        n, nv = clearance.shape
+        if prev is None or prev["role"].shape != (n, nv):
+            zeros = torch.zeros(n, nv, device=p.device)
+            prev = dict(role=zeros.long(), begun=zeros.bool(), passed=zeros.bool(), permitted=zeros.bool(),
+                        pending=zeros.bool(), ref_heading=zeros, ref_speed=zeros, clearance=clearance,
+                        begin_heading=zeros)
+        new = fresh.unsqueeze(-1)
+        begun = prev["begun"] & ~new
+        passed = prev["passed"] & ~new
+        # the pass: the range opened since the last state
+        passed = passed | (begun & (clearance > prev["clearance"]))
+        begins = ~begun & course & (tcpa <= self.escape_horizon)
+        bearing, difference = encounter_angles(p.unsqueeze(1), k["heading"].unsqueeze(1), q,
+                                               torch.atan2(w[..., 1], w[..., 0]))
+        role = torch.where(begins, classify_encounter(bearing, difference), torch.where(new, 0, prev["role"]))
+        begun = begun | begins
+        heading = k["heading"].unsqueeze(1).expand(n, nv)
+        ref_heading = torch.where(begins, heading, prev["ref_heading"])
+        begin_heading = torch.where(begins, heading, prev["begin_heading"])
+        ref_speed = torch.where(begins, speed.unsqueeze(1).expand(n, nv), prev["ref_speed"])
+        under_way = begun & ~passed
+        keep_out = (under_way & _isin(role, _KEEP_OUT)).any(-1, keepdim=True)
+        stand_on = under_way & _isin(role, _STAND_ON)
+        permitted = (prev["permitted"] & ~new) | (stand_on & ((clearance <= self.action_distance)
+                                                              | (risk & (tcpa <= self.stand_on_action_time))))
+        # a suspended hold keeps the course and speed of the first state after the suspension
+        pending = torch.where(new, False, prev["pending"])
+        resume = pending & ~keep_out
+        ref_heading = torch.where(resume, heading, ref_heading)
+        ref_speed = torch.where(resume, speed.unsqueeze(1).expand(n, nv), ref_speed)
+        pending = (pending & keep_out) | (stand_on & keep_out)
+        self.state = dict(p=p, q=q, role=role, begun=begun, passed=passed, permitted=permitted, pending=pending,
+                          ref_heading=ref_heading, ref_speed=ref_speed, clearance=clearance,
+                          holding=stand_on & ~permitted & ~keep_out & ~pending, v=v, w=w, maps=maps,
+                          begin_heading=begin_heading, no_port=under_way & _isin(role, _NO_PORT))
+
+    def passing(self) -> dict[str, torch.Tensor]:
+        """What each encounter under way asks until its pass, ``[N, V]`` each: ``no_port`` (a
+        ``head_on``, ``crossing_give_way`` or ``crossing_stand_on`` boat must not turn to port by
+        ``min_alteration_deg`` or more of ``course``, world rad, its course at the beginning) and the
+        present ``distance`` to each vessel's centre (the pass is where it grows)."""
+        s = self.state
+        if s is None:
+            raise RuntimeError("ColregsDuties.passing() before update()")
+        return dict(no_port=s["no_port"], course=s["begin_heading"],
+                    distance=(s["q"] - s["p"].unsqueeze(-2)).norm(dim=-1))
+
+    def hold(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """``(required [N], heading [N], speed [N], steps [N])``: whether a boat must keep its course
+        and speed now, the course (world, rad) and speed (m/s) to keep (those of the vessel that
+        began first among those it holds for), and the steps the held line sails before the first
+        state at which action is permitted for every one of them (at most ``horizon``)."""
+        s = self.state
+        if s is None:
+            raise RuntimeError("ColregsDuties.hold() before update()")
+        holding = s["holding"]
+        required = holding.any(-1)
+        # the course and speed of the earliest reference: the one kept longest
+        first = torch.where(holding, s["ref_heading"], math.nan)
+        pick = torch.where(holding, torch.arange(holding.shape[1], device=holding.device), holding.shape[1])
+        pick = pick.amin(-1, keepdim=True).clamp_max(holding.shape[1] - 1)
+        heading = first.gather(1, pick).squeeze(1).nan_to_num(0.0)
+        speed = s["ref_speed"].gather(1, pick).squeeze(1)
+        # the held line at constant velocities, t = 1 .. horizon steps ahead: the first permitted state
+        t = torch.arange(1, self.horizon + 1, device=holding.device, dtype=speed.dtype) * self.dt  # [H]
+        v = speed.unsqueeze(-1) * torch.stack((heading.cos(), heading.sin()), -1)  # [N, 2]
+        radius = self.radius[s["maps"]]
+        offset = (s["q"].unsqueeze(1) + t.view(1, -1, 1, 1) * s["w"].unsqueeze(1)
+                  - (s["p"].unsqueeze(1) + t.view(1, -1, 1) * v.unsqueeze(1)).unsqueeze(2))  # [N, H, V, 2]
+        clearance = offset.norm(dim=-1) - radius.unsqueeze(1)
+        dcpa, tcpa = closest_approach(offset, (s["w"] - v.unsqueeze(1)).unsqueeze(1))
+        risk = (clearance <= self.detection_range) & (dcpa - radius.unsqueeze(1) < self.safety_domain) \
+            & (tcpa > 0) & (tcpa <= self.risk_horizon)
+        before = torch.cat((s["clearance"].unsqueeze(1), clearance[:, :-1]), 1)
+        done = (clearance <= self.action_distance) | (risk & (tcpa <= self.stand_on_action_time)) | (clearance > before)
+        done = done | ~holding.unsqueeze(1)  # only the vessels held for
+        # steps until every held vessel has a permitted (or passed) state: the actions before it hold
+        ends = torch.where(done, torch.arange(1, self.horizon + 1, device=holding.device).view(1, -1, 1),
+                           self.horizon + 1).amin(1)  # [N, V]: the first such state, per vessel
+        steps = torch.where(holding, ends, 0).amax(-1).clamp_max(self.horizon)
+        return required, heading, speed, torch.where(required, steps, 0)
