@@ -100,7 +100,8 @@ def test_no_port_turn_from_the_beginnings_course_until_the_pass():
         passing = duties.passing()
         # the give-way encounter (from starboard) until its pass at step 20 (passed at state 21)
         assert passing["no_port"][0].tolist() == [t <= 20, False], t
-        assert passing["course"][0, 0].item() == 0.0  # the course of step 0, the beginning
+        # the course of step 0, the beginning (kept where the risk comes, at step 5)
+        assert passing["course"][0, 0].item() == 0.0
         assert passing["distance"][0, 0].item() == pytest.approx(math.dist(state["_position"][0].tolist(),
                                                                           state["_vessel_position"][0, 0].tolist()))
 
@@ -173,20 +174,31 @@ def test_the_planner_keeps_a_stand_on_hold_where_its_base_would_turn():
 
 def test_a_port_turn_of_an_encounters_course_is_searched_and_turned_less():
     options = traffic_env_options("vo_colregs_rollout", default_env_options())
+    # a vessel from starboard heading for the boat at rest: a crossing, the boat gives way from step 0
     give_way = Scenario(size=(40, 40), start=(2, 20), goal=(38, 20), name="give_way",
-                        vessels=(Vessel((22, 1), 90, 1.0, 0.5),)).validate()  # STAND_ON mirrored: from starboard
+                        vessels=(Vessel((2, 5), 90, 1.0, 0.5),)).validate()
     env = make_suite_env([give_way], options)
-    planner = RolloutPlanner(env, PortTurner(after=4), no_port_cost=20.0)
-    td, searched = env.reset(), []
-    for t in range(8):
-        td = planner(td)
-        searched.append(bool(planner.searched[0]))
-        if t >= 4:  # the base turns to port of the encounter's course: the committed way out turns less
-            assert td.get("action")[0, 0] < 0.3, t
-        td = env.step(td)["next"]
-    # straight on until the encounter begins (step 2, under way); its future (the base's port turn
-    # from step 4) is searched then, and the way out found is kept
-    assert searched == [False, False, True, False, False, False, False, False]
+    planner = RolloutPlanner(env, PortTurner(), no_port_cost=20.0)
+    action = planner(env.reset()).get("action")
+    passing = planner.duty.passing()
+    assert passing["no_port"].tolist() == [[True]] and passing["course"].tolist() == [[0.0]]
+    assert planner.searched.tolist() == [True] and action[0, 0] < 0.3
+    assert RolloutPlanner(env, PortTurner()).duty is None  # no duties asked for
+
+
+def test_an_encounter_that_begins_in_the_models_future_is_kept_there():
+    env = make_suite_env([STAND_ON], traffic_env_options("vo_colregs_rollout", default_env_options()))
+    duties = RolloutPlanner(env, PortTurner(), no_port_cost=20.0).duty
+    env.reset()
+    duties.update(env.get_sim_state())  # at rest: the vessel passes ahead, no collision course yet
+    d = duties.passing()
+    assert d["begun"].tolist() == [[False]]
+    # the boat under way at 1 m/s along the x axis, one step on: the collision course begins there
+    p, q = d["p"] + torch.tensor([[1.0, 0.0]]), env.get_sim_state()["_vessel_position"] + d["w"]
+    after = duties.advance(d, p, torch.tensor([0.0]), q)
+    assert after["begun"].tolist() == [[True]] and after["no_port"].tolist() == [[True]]  # stand-on crossing
+    assert after["course"].tolist() == [[0.0]] and after["passed"].tolist() == [[False]]
+    assert after["distance"][0, 0].item() == pytest.approx(float((q[0, 0] - p[0]).norm()))
 
 
 def test_duties_are_refused_or_skipped_where_they_cannot_apply():

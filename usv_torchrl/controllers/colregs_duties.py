@@ -12,9 +12,12 @@ velocities are each state's last displacement over ``dt``, as the metrics take t
 
 * an encounter with a vessel **begins** at the first step of a collision course (hull clearance
   at the CPA below ``safety_domain``, the vessel within ``detection_range``) with
-  ``0 < TCPA <= escape_horizon``: the metrics' beginning (``risk_horizon``) or, earlier, that of an
-  escape, which the metrics judge from its first step too. Its role is fixed then
-  (``usv_torchrl.envs.colregs.classify_encounter``), and so are the course and speed to keep;
+  ``0 < TCPA <= escape_horizon``: where the metrics begin an escape (judged if no risk follows),
+  at or before the risk (``TCPA <= risk_horizon``) where they begin it otherwise. Its role is
+  fixed then (``usv_torchrl.envs.colregs.classify_encounter``), and so are the course and speed to
+  keep (the metrics take those of the risk's first step where it comes: kept from the earlier
+  beginning, the boat keeps the rules for either; begun again at the risk, 3.3 points fewer
+  encounters were compliant on the maps the costs were chosen on, ``docs/baselines.md``);
 * it is **passed** at the first step after which the clearance grows;
 * a stand-on role (``crossing_stand_on``, ``overtaken``) must **hold** from the beginning until
   action is **permitted**, at the first step with the hull clearance within ``action_distance`` or a
@@ -100,16 +103,27 @@ class ColregsDuties:
             w = torch.where(fresh.view(-1, 1, 1), w_now, (q - prev["q"]) / self.dt)
         return dict(p=p, q=q, v=v, w=w, heading=heading, maps=maps, fresh=fresh)
 
+    def _collision_course(self, p, v, q, w, radius, present):
+        """``(collision_course, risk, tcpa, clearance)`` ``[N, V]`` of boats at ``p``, ``v`` ``[N, 2]``
+        and vessels at ``q``, ``w`` ``[N, V, 2]`` (the metrics' definitions)."""
+        offset = q - p.unsqueeze(1)
+        clearance = offset.norm(dim=-1) - radius
+        dcpa, tcpa = closest_approach(offset, w - v.unsqueeze(1))
+        course = (clearance <= self.detection_range) & (dcpa - radius < self.safety_domain) & (tcpa > 0) & present
+        return course, course & (tcpa <= self.risk_horizon), tcpa, clearance
+
+    def _roles(self, p, heading, q, w):
+        """Each vessel's role ``[N, V]`` for boats at ``p [N, 2]`` heading ``heading [N]``."""
+        bearing, difference = encounter_angles(p.unsqueeze(1), heading.unsqueeze(1), q,
+                                               torch.atan2(w[..., 1], w[..., 0]))
+        return classify_encounter(bearing, difference)
+
     def update(self, sim: dict) -> None:
         """Advance the duties to the env's present state (``env.get_sim_state()``)."""
         k = self._kinematics(sim)
         p, q, v, w, maps, fresh = k["p"], k["q"], k["v"], k["w"], k["maps"], k["fresh"]
         radius, present = self.radius[maps], self.present[maps]
-        offset = q - p.unsqueeze(1)
-        clearance = offset.norm(dim=-1) - radius
-        dcpa, tcpa = closest_approach(offset, w - v.unsqueeze(1))
-        course = (clearance <= self.detection_range) & (dcpa - radius < self.safety_domain) & (tcpa > 0) & present
-        risk = course & (tcpa <= self.risk_horizon)
+        course, risk, tcpa, clearance = self._collision_course(p, v, q, w, radius, present)
         speed = v.norm(dim=-1)
         prev = self.state
         n, nv = clearance.shape
@@ -120,14 +134,13 @@ class ColregsDuties:
                         begin_heading=zeros)
         new = fresh.unsqueeze(-1)
         begun = prev["begun"] & ~new
-        passed = prev["passed"] & ~new
         # the pass: the range opened since the last state
-        passed = passed | (begun & (clearance > prev["clearance"]))
+        passed = (prev["passed"] & ~new) | (begun & (clearance > prev["clearance"]))
+        # (kept from the first collision course on, not begun again where the risk comes as the
+        # metrics do: docs/baselines.md, "the rules' duties")
         begins = ~begun & course & (tcpa <= self.escape_horizon)
-        bearing, difference = encounter_angles(p.unsqueeze(1), k["heading"].unsqueeze(1), q,
-                                               torch.atan2(w[..., 1], w[..., 0]))
-        role = torch.where(begins, classify_encounter(bearing, difference), torch.where(new, 0, prev["role"]))
         begun = begun | begins
+        role = torch.where(begins, self._roles(p, k["heading"], q, w), torch.where(new, 0, prev["role"]))
         heading = k["heading"].unsqueeze(1).expand(n, nv)
         ref_heading = torch.where(begins, heading, prev["ref_heading"])
         begin_heading = torch.where(begins, heading, prev["begin_heading"])
@@ -149,15 +162,32 @@ class ColregsDuties:
                           begin_heading=begin_heading, no_port=under_way & _isin(role, _NO_PORT))
 
     def passing(self) -> dict[str, torch.Tensor]:
-        """What each encounter under way asks until its pass, ``[N, V]`` each: ``no_port`` (a
-        ``head_on``, ``crossing_give_way`` or ``crossing_stand_on`` boat must not turn to port by
-        ``min_alteration_deg`` or more of ``course``, world rad, its course at the beginning) and the
-        present ``distance`` to each vessel's centre (the pass is where it grows)."""
+        """What each encounter asks until its pass, for a model's future (:meth:`advance`): ``[N, V]``
+        each, ``no_port`` (under way as ``head_on``, ``crossing_give_way`` or ``crossing_stand_on``:
+        the boat must not turn to port by ``min_alteration_deg`` or more of ``course``, world rad, its
+        course at the beginning), ``begun``, ``passed``, the present ``distance`` to each vessel's
+        centre (the pass is where it grows), ``radius``, ``present`` and the vessels' velocities
+        ``w [N, V, 2]``; the boats' positions ``p [N, 2]``."""
         s = self.state
         if s is None:
             raise RuntimeError("ColregsDuties.passing() before update()")
-        return dict(no_port=s["no_port"], course=s["begin_heading"],
-                    distance=(s["q"] - s["p"].unsqueeze(-2)).norm(dim=-1))
+        return dict(no_port=s["no_port"], course=s["begin_heading"], begun=s["begun"], passed=s["passed"],
+                    distance=(s["q"] - s["p"].unsqueeze(-2)).norm(dim=-1), radius=self.radius[s["maps"]],
+                    present=self.present[s["maps"]], w=s["w"], p=s["p"])
+
+    def advance(self, d: dict[str, torch.Tensor], p: torch.Tensor, heading: torch.Tensor,
+                q: torch.Tensor) -> dict[str, torch.Tensor]:
+        """:meth:`passing`'s ``d`` one step on, to boats at ``p [R, 2]`` heading ``heading [R]``
+        among vessels at ``q [R, V, 2]`` (a model's next state, its vessels at constant velocities
+        ``d["w"]``): passes, and encounters that begin now, with their roles and courses."""
+        v = (p - d["p"]) / self.dt
+        distance = (q - p.unsqueeze(1)).norm(dim=-1)
+        passed = d["passed"] | (d["begun"] & (distance > d["distance"]))
+        course, _, tcpa, _ = self._collision_course(p, v, q, d["w"], d["radius"], d["present"])
+        begins = ~d["begun"] & course & (tcpa <= self.escape_horizon)
+        no_port = (d["no_port"] | (begins & _isin(self._roles(p, heading, q, d["w"]), _NO_PORT))) & ~passed
+        return dict(d, no_port=no_port, passed=passed, begun=d["begun"] | begins, distance=distance, p=p,
+                    course=torch.where(begins, heading.unsqueeze(1), d["course"]))
 
     def hold(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         """``(required [N], heading [N], speed [N], steps [N])``: whether a boat must keep its course

@@ -192,8 +192,6 @@ class RolloutPlanner(TensorDictModuleBase):
         first = after_first = None
         port_turn = torch.zeros(boats.shape[0], device=noise.device)
         rule_port = torch.zeros_like(port_turn)
-        if duties is not None:
-            distance, passed = duties["distance"], torch.zeros_like(duties["no_port"])
         for t in range(self.horizon):
             action = (base(td).get("action") + noise[:, t]).clamp(-1.0, 1.0)
             if hold is not None:
@@ -212,12 +210,11 @@ class RolloutPlanner(TensorDictModuleBase):
             if self.port_turn_cost and "colregs_port_turn" in out.get("reward_terms").keys():
                 port = -out.get(("reward_terms", "colregs_port_turn"))[:, 0]  # rad
                 port_turn = port_turn + torch.where(alive, port, 0.0)
-            if duties is not None:  # the rules until each encounter's pass (ColregsDuties.passing)
-                now = (out.get("vessel_position") - out.get("position").unsqueeze(-2)).norm(dim=-1)
-                passed, distance = passed | (now > distance), now  # the range opened: past the pass
-                heading = out.get("heading").reshape(-1, 1)
-                port = torch.remainder(heading - duties["course"] + math.pi, 2 * math.pi) - math.pi
-                over = torch.where(duties["no_port"] & ~passed, port - self.no_port_tolerance, 0.0)
+            if duties is not None:  # the rules until each encounter's pass, those begun in the future too
+                heading = out.get("heading").reshape(-1)
+                duties = self.duty.advance(duties, out.get("position"), heading, out.get("vessel_position"))
+                port = torch.remainder(heading.unsqueeze(1) - duties["course"] + math.pi, 2 * math.pi) - math.pi
+                over = torch.where(duties["no_port"], port - self.no_port_tolerance, 0.0)
                 rule_port = rule_port + torch.where(alive, over.clamp_min(0.0).amax(-1), 0.0)
             score = score + torch.where(alive & success, _EVENT + self.horizon - t, 0.0)
             score = score + torch.where(alive & hit, -_EVENT + t, 0.0)
