@@ -101,9 +101,9 @@ def test_no_port_turn_from_the_beginnings_course_until_the_pass():
         # the give-way encounter (from starboard) until its pass at step 20 (passed at state 21)
         assert passing["no_port"][0].tolist() == [t <= 20, False], t
         # the course of step 0, the beginning (kept where the risk comes, at step 5)
-        assert passing["course"][0, 0].item() == 0.0
-        assert passing["distance"][0, 0].item() == pytest.approx(math.dist(state["_position"][0].tolist(),
-                                                                          state["_vessel_position"][0, 0].tolist()))
+        assert passing["begin_heading"][0, 0].item() == 0.0
+        assert passing["clearance"][0, 0].item() == pytest.approx(math.dist(
+            state["_position"][0].tolist(), state["_vessel_position"][0, 0].tolist()) - 0.3)
 
 
 def test_the_duties_start_over_with_each_episode():
@@ -181,7 +181,7 @@ def test_a_port_turn_of_an_encounters_course_is_searched_and_turned_less():
     planner = RolloutPlanner(env, PortTurner(), no_port_cost=20.0)
     action = planner(env.reset()).get("action")
     passing = planner.duty.passing()
-    assert passing["no_port"].tolist() == [[True]] and passing["course"].tolist() == [[0.0]]
+    assert passing["no_port"].tolist() == [[True]] and passing["begin_heading"].tolist() == [[0.0]]
     assert planner.searched.tolist() == [True] and action[0, 0] < 0.3
     assert RolloutPlanner(env, PortTurner()).duty is None  # no duties asked for
 
@@ -197,8 +197,8 @@ def test_an_encounter_that_begins_in_the_models_future_is_kept_there():
     p, q = d["p"] + torch.tensor([[1.0, 0.0]]), env.get_sim_state()["_vessel_position"] + d["w"]
     after = duties.advance(d, p, torch.tensor([0.0]), q)
     assert after["begun"].tolist() == [[True]] and after["no_port"].tolist() == [[True]]  # stand-on crossing
-    assert after["course"].tolist() == [[0.0]] and after["passed"].tolist() == [[False]]
-    assert after["distance"][0, 0].item() == pytest.approx(float((q[0, 0] - p[0]).norm()))
+    assert after["begin_heading"].tolist() == [[0.0]] and after["passed"].tolist() == [[False]]
+    assert after["clearance"][0, 0].item() == pytest.approx(float((q[0, 0] - p[0]).norm()) - 0.5)
 
 
 def test_duties_are_refused_or_skipped_where_they_cannot_apply():

@@ -121,13 +121,21 @@ class ColregsDuties:
     def update(self, sim: dict) -> None:
         """Advance the duties to the env's present state (``env.get_sim_state()``)."""
         k = self._kinematics(sim)
-        p, q, v, w, maps, fresh = k["p"], k["q"], k["v"], k["w"], k["maps"], k["fresh"]
-        radius, present = self.radius[maps], self.present[maps]
+        maps = k["maps"]
+        prev = self.state
+        if prev is not None and prev["role"].shape != (k["q"].shape[0], k["q"].shape[1]):
+            prev = None
+        self.state = self._step(prev, k["p"], k["heading"], k["v"], k["q"], k["w"], self.radius[maps],
+                                self.present[maps], k["fresh"])
+
+    def _step(self, prev: dict | None, p, heading, v, q, w, radius, present, fresh) -> dict[str, torch.Tensor]:
+        """The duties at a state from those of the state before (``prev``; None: none yet): boats at
+        ``p``, ``v`` ``[N, 2]`` heading ``heading [N]``, vessels at ``q``, ``w`` ``[N, V, 2]`` of hull
+        ``radius [N, V]`` (``present``: the slots that hold one), ``fresh [N]``: a new episode."""
         course, risk, tcpa, clearance = self._collision_course(p, v, q, w, radius, present)
         speed = v.norm(dim=-1)
-        prev = self.state
         n, nv = clearance.shape
-        if prev is None or prev["role"].shape != (n, nv):
+        if prev is None:
             zeros = torch.zeros(n, nv, device=p.device)
             prev = dict(role=zeros.long(), begun=zeros.bool(), passed=zeros.bool(), permitted=zeros.bool(),
                         pending=zeros.bool(), ref_heading=zeros, ref_speed=zeros, clearance=clearance,
@@ -140,11 +148,12 @@ class ColregsDuties:
         # metrics do: docs/baselines.md, "the rules' duties")
         begins = ~begun & course & (tcpa <= self.escape_horizon)
         begun = begun | begins
-        role = torch.where(begins, self._roles(p, k["heading"], q, w), torch.where(new, 0, prev["role"]))
-        heading = k["heading"].unsqueeze(1).expand(n, nv)
-        ref_heading = torch.where(begins, heading, prev["ref_heading"])
-        begin_heading = torch.where(begins, heading, prev["begin_heading"])
-        ref_speed = torch.where(begins, speed.unsqueeze(1).expand(n, nv), prev["ref_speed"])
+        role = torch.where(begins, self._roles(p, heading, q, w), torch.where(new, 0, prev["role"]))
+        headings = heading.unsqueeze(1).expand(n, nv)
+        speeds = speed.unsqueeze(1).expand(n, nv)
+        ref_heading = torch.where(begins, headings, prev["ref_heading"])
+        begin_heading = torch.where(begins, headings, prev["begin_heading"])
+        ref_speed = torch.where(begins, speeds, prev["ref_speed"])
         under_way = begun & ~passed
         keep_out = (under_way & _isin(role, _KEEP_OUT)).any(-1, keepdim=True)
         stand_on = under_way & _isin(role, _STAND_ON)
@@ -153,41 +162,31 @@ class ColregsDuties:
         # a suspended hold keeps the course and speed of the first state after the suspension
         pending = torch.where(new, False, prev["pending"])
         resume = pending & ~keep_out
-        ref_heading = torch.where(resume, heading, ref_heading)
-        ref_speed = torch.where(resume, speed.unsqueeze(1).expand(n, nv), ref_speed)
+        ref_heading = torch.where(resume, headings, ref_heading)
+        ref_speed = torch.where(resume, speeds, ref_speed)
         pending = (pending & keep_out) | (stand_on & keep_out)
-        self.state = dict(p=p, q=q, role=role, begun=begun, passed=passed, permitted=permitted, pending=pending,
-                          ref_heading=ref_heading, ref_speed=ref_speed, clearance=clearance,
-                          holding=stand_on & ~permitted & ~keep_out & ~pending, v=v, w=w, maps=maps,
-                          begin_heading=begin_heading, no_port=under_way & _isin(role, _NO_PORT))
+        return dict(p=p, q=q, v=v, w=w, radius=radius, present=present, role=role, begun=begun, passed=passed,
+                    permitted=permitted, pending=pending, ref_heading=ref_heading, ref_speed=ref_speed,
+                    clearance=clearance, holding=stand_on & ~permitted & ~keep_out & ~pending,
+                    begin_heading=begin_heading, no_port=under_way & _isin(role, _NO_PORT))
 
     def passing(self) -> dict[str, torch.Tensor]:
-        """What each encounter asks until its pass, for a model's future (:meth:`advance`): ``[N, V]``
-        each, ``no_port`` (under way as ``head_on``, ``crossing_give_way`` or ``crossing_stand_on``:
-        the boat must not turn to port by ``min_alteration_deg`` or more of ``course``, world rad, its
-        course at the beginning), ``begun``, ``passed``, the present ``distance`` to each vessel's
-        centre (the pass is where it grows), ``radius``, ``present`` and the vessels' velocities
-        ``w [N, V, 2]``; the boats' positions ``p [N, 2]``."""
-        s = self.state
-        if s is None:
+        """The duties of the present state, ``[N, ...]`` tensors, to follow into a model's future
+        with :meth:`advance`: among them ``no_port`` ``[N, V]`` (under way as ``head_on``,
+        ``crossing_give_way`` or ``crossing_stand_on``: the boat must not turn to port by
+        ``min_alteration_deg`` or more of ``begin_heading``, world rad, its course at the beginning)
+        and ``holding`` (a stand-on duty to keep ``ref_heading`` and ``ref_speed``)."""
+        if self.state is None:
             raise RuntimeError("ColregsDuties.passing() before update()")
-        return dict(no_port=s["no_port"], course=s["begin_heading"], begun=s["begun"], passed=s["passed"],
-                    distance=(s["q"] - s["p"].unsqueeze(-2)).norm(dim=-1), radius=self.radius[s["maps"]],
-                    present=self.present[s["maps"]], w=s["w"], p=s["p"])
+        return dict(self.state)
 
     def advance(self, d: dict[str, torch.Tensor], p: torch.Tensor, heading: torch.Tensor,
                 q: torch.Tensor) -> dict[str, torch.Tensor]:
         """:meth:`passing`'s ``d`` one step on, to boats at ``p [R, 2]`` heading ``heading [R]``
         among vessels at ``q [R, V, 2]`` (a model's next state, its vessels at constant velocities
-        ``d["w"]``): passes, and encounters that begin now, with their roles and courses."""
-        v = (p - d["p"]) / self.dt
-        distance = (q - p.unsqueeze(1)).norm(dim=-1)
-        passed = d["passed"] | (d["begun"] & (distance > d["distance"]))
-        course, _, tcpa, _ = self._collision_course(p, v, q, d["w"], d["radius"], d["present"])
-        begins = ~d["begun"] & course & (tcpa <= self.escape_horizon)
-        no_port = (d["no_port"] | (begins & _isin(self._roles(p, heading, q, d["w"]), _NO_PORT))) & ~passed
-        return dict(d, no_port=no_port, passed=passed, begun=d["begun"] | begins, distance=distance, p=p,
-                    course=torch.where(begins, heading.unsqueeze(1), d["course"]))
+        ``d["w"]``), as :meth:`update` advances the env's."""
+        return self._step(d, p, heading, (p - d["p"]) / self.dt, q, d["w"], d["radius"], d["present"],
+                          torch.zeros(p.shape[0], dtype=torch.bool, device=p.device))
 
     def hold(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         """``(required [N], heading [N], speed [N], steps [N])``: whether a boat must keep its course
@@ -208,7 +207,7 @@ class ColregsDuties:
         # the held line at constant velocities, t = 1 .. horizon steps ahead: the first permitted state
         t = torch.arange(1, self.horizon + 1, device=holding.device, dtype=speed.dtype) * self.dt  # [H]
         v = speed.unsqueeze(-1) * torch.stack((heading.cos(), heading.sin()), -1)  # [N, 2]
-        radius = self.radius[s["maps"]]
+        radius = s["radius"]
         offset = (s["q"].unsqueeze(1) + t.view(1, -1, 1, 1) * s["w"].unsqueeze(1)
                   - (s["p"].unsqueeze(1) + t.view(1, -1, 1) * v.unsqueeze(1)).unsqueeze(2))  # [N, H, V, 2]
         clearance = offset.norm(dim=-1) - radius.unsqueeze(1)

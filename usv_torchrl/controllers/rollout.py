@@ -161,7 +161,7 @@ class RolloutPlanner(TensorDictModuleBase):
         if stand_on and not hasattr(base, "command"):
             raise ValueError("stand_on needs a base with command(observation, heading, speed) "
                              "(a velocity-obstacle planner)")
-        if (stand_on or self.no_port_cost) and any(s.vessels for s in env.scenarios):  # no vessels, no duties
+        if (stand_on or self.no_port_cost) and any(s.vessels for s in env.scenarios):  # (no vessels: no duties)
             self.duty = ColregsDuties(env, horizon=horizon)
         #: boats that kept a stand-on hold at the last step (a diagnostic)
         self.held = torch.zeros(n, dtype=torch.bool, device=env.device)
@@ -213,7 +213,7 @@ class RolloutPlanner(TensorDictModuleBase):
             if duties is not None:  # the rules until each encounter's pass, those begun in the future too
                 heading = out.get("heading").reshape(-1)
                 duties = self.duty.advance(duties, out.get("position"), heading, out.get("vessel_position"))
-                port = torch.remainder(heading.unsqueeze(1) - duties["course"] + math.pi, 2 * math.pi) - math.pi
+                port = torch.remainder(heading.unsqueeze(1) - duties["begin_heading"] + math.pi, 2 * math.pi) - math.pi
                 over = torch.where(duties["no_port"], port - self.no_port_tolerance, 0.0)
                 rule_port = rule_port + torch.where(alive, over.clamp_min(0.0).amax(-1), 0.0)
             score = score + torch.where(alive & success, _EVENT + self.horizon - t, 0.0)
