@@ -22,6 +22,7 @@ from usv_torchrl.controllers.colregs_duties import ColregsDuties
 from usv_torchrl.controllers.colregs_vo import ColregsVelocityObstaclePolicy
 from usv_torchrl.controllers.rollout import RolloutPlanner
 from usv_torchrl.controllers.traffic import traffic_env_options
+from usv_torchrl.envs.colregs import Encounter
 from usv_torchrl.envs.first_episode import make_suite_env
 from usv_torchrl.evaluate import default_env_options
 from usv_torchrl.evaluation.encounters import EncounterRules
@@ -208,7 +209,36 @@ def test_duties_are_refused_or_skipped_where_they_cannot_apply():
         RolloutPlanner(env, PortTurner(), stand_on=True)
     with pytest.raises(ValueError, match="no_port_cost must be >= 0, got -1.0"):
         RolloutPlanner(env, PortTurner(), no_port_cost=-1.0)
+    with pytest.raises(ValueError, match="pass_side_cost must be >= 0, got -1.0"):
+        RolloutPlanner(env, PortTurner(), pass_side_cost=-1.0)
     plain = make_suite_env([Scenario(size=(20, 20), start=(2, 10), goal=(18, 10)).validate()], options)
     assert RolloutPlanner(plain, HoldingPortTurner(plain), stand_on=True, no_port_cost=20.0).duty is None
     with pytest.raises(ValueError, match="ColregsDuties needs maps with vessels"):
         ColregsDuties(plain)
+
+
+def test_passing_ahead_of_a_vessel_the_boat_gives_way_to_is_counted_at_the_pass():
+    # a vessel crossing from starboard at 0.7 m/s that the boat, straight on at full speed, passes
+    # ahead of (about 0.5 m of hull clearance, its centre 0.6 m astern of the boat's track): once,
+    # at the closest approach, whatever the vessel's side after it
+    options = traffic_env_options("vo_colregs_rollout", default_env_options())
+    ahead = Scenario(size=(40, 40), start=(2, 20), goal=(38, 20), name="ahead",
+                     vessels=(Vessel((13, 11), 90, 0.7, 0.5),)).validate()
+    env = make_suite_env([ahead], options)
+    td = env.reset()
+    for _ in range(3):
+        td = env.step(td.set("action", torch.tensor([[0.0, 1.0]])))["next"]
+    straight = PortTurner(after=1000)
+
+    def future(cost):
+        planner = RolloutPlanner(env, straight, pass_side_cost=cost, horizon=25)
+        state = env.get_sim_state()
+        planner.duty.update(state)
+        rows = torch.zeros(planner.rows, dtype=torch.long)
+        duties = {k: v[rows] for k, v in planner.duty.passing().items()}
+        assert duties["role"][0].tolist() == [int(Encounter.CROSSING_GIVE_WAY)]
+        return planner.simulate(state, td, rows, torch.zeros(planner.rows, 25, 2), duties=duties)
+
+    cheap, costly = future(10.0), future(50.0)
+    assert cheap.wrong_side[0].item() == costly.wrong_side[0].item() == 1.0
+    assert costly.score[0].item() == pytest.approx(cheap.score[0].item() - 40.0)

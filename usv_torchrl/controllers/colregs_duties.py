@@ -15,9 +15,9 @@ velocities are each state's last displacement over ``dt``, as the metrics take t
   ``0 < TCPA <= escape_horizon``: where the metrics begin an escape (judged if no risk follows),
   at or before the risk (``TCPA <= risk_horizon``) where they begin it otherwise. Its role is
   fixed then (``usv_torchrl.envs.colregs.classify_encounter``), and so are the course and speed to
-  keep (the metrics take those of the risk's first step where it comes: kept from the earlier
-  beginning, the boat keeps the rules for either; begun again at the risk, 3.3 points fewer
-  encounters were compliant on the maps the costs were chosen on, ``docs/baselines.md``);
+  keep (the metrics take those of the risk's first step where it comes; begun again there, the
+  look-ahead planner kept fewer encounters compliant: 80.9 against 84.2% on the traffic maps its
+  costs were chosen on, ``docs/baselines.md``);
 * it is **passed** at the first step after which the clearance grows;
 * a stand-on role (``crossing_stand_on``, ``overtaken``) must **hold** from the beginning until
   action is **permitted**, at the first step with the hull clearance within ``action_distance`` or a
@@ -165,7 +165,8 @@ class ColregsDuties:
         ref_heading = torch.where(resume, headings, ref_heading)
         ref_speed = torch.where(resume, speeds, ref_speed)
         pending = (pending & keep_out) | (stand_on & keep_out)
-        return dict(p=p, q=q, v=v, w=w, radius=radius, present=present, role=role, begun=begun, passed=passed,
+        return dict(p=p, q=q, v=v, w=w, heading=heading, radius=radius, present=present, role=role, begun=begun,
+                    passed=passed,
                     permitted=permitted, pending=pending, ref_heading=ref_heading, ref_speed=ref_speed,
                     clearance=clearance, holding=stand_on & ~permitted & ~keep_out & ~pending,
                     begin_heading=begin_heading, no_port=under_way & _isin(role, _NO_PORT))
@@ -190,19 +191,19 @@ class ColregsDuties:
 
     def hold(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         """``(required [N], heading [N], speed [N], steps [N])``: whether a boat must keep its course
-        and speed now, the course (world, rad) and speed (m/s) to keep (those of the vessel that
-        began first among those it holds for), and the steps the held line sails before the first
+        and speed now, the course (world, rad) and speed (m/s) to keep (those of the first vessel it
+        holds for, in the map's order), and the steps the held line sails before the first
         state at which action is permitted for every one of them (at most ``horizon``)."""
         s = self.state
         if s is None:
             raise RuntimeError("ColregsDuties.hold() before update()")
         holding = s["holding"]
         required = holding.any(-1)
-        # the course and speed of the earliest reference: the one kept longest
-        first = torch.where(holding, s["ref_heading"], math.nan)
+        # the course and speed of the first vessel held for, in the map's order (several held at
+        # once began with the boat on one course, unless a suspension moved one)
         pick = torch.where(holding, torch.arange(holding.shape[1], device=holding.device), holding.shape[1])
         pick = pick.amin(-1, keepdim=True).clamp_max(holding.shape[1] - 1)
-        heading = first.gather(1, pick).squeeze(1).nan_to_num(0.0)
+        heading = s["ref_heading"].gather(1, pick).squeeze(1)
         speed = s["ref_speed"].gather(1, pick).squeeze(1)
         # the held line at constant velocities, t = 1 .. horizon steps ahead: the first permitted state
         t = torch.arange(1, self.horizon + 1, device=holding.device, dtype=speed.dtype) * self.dt  # [H]

@@ -30,6 +30,19 @@ deterministic, so the shifted sequence sails the future it predicted).
    ``usv_torchrl.envs.rewards``) costs that much, and a committed future that turns more than 5 deg
    to port so is searched too (rules 14, 15: the give-way alteration is to starboard).
 
+**The rules' duties** (:class:`~usv_torchrl.controllers.colregs_duties.ColregsDuties`, followed
+as the COLREG metrics judge them, from the env's state and then into each simulated future, where
+encounters may begin too):
+
+* ``stand_on``: a boat that must keep its course and speed (rule 17(a)(i)) sails them in the model
+  (the base's ``command``) for the steps until action would be permitted, then the base; where
+  that future does not collide the boat keeps them, without a search.
+* ``no_port_cost``: every step, each radian beyond ``no_port_tolerance_deg`` that the simulated
+  boat has turned to port of an encounter's course before its pass (rules 14, 15, 17(c); the
+  metrics fail 10 deg) costs that much, and a committed future that does so is searched.
+* ``pass_side_cost``: each encounter a simulated future passes on the wrong side (ahead of a
+  vessel it gives way to in a crossing, starboard to starboard head-on) costs that much.
+
 The model (:func:`predicted_scenarios`) is the env's own simulator on the same maps, with what a
 planner on board could know: the boat's state, the map and its current field (a forecast) and
 every vessel's position and velocity (an AIS picture), each vessel predicted to hold its course
@@ -53,6 +66,7 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from usv_torchrl.controllers.colregs_duties import ColregsDuties
+from usv_torchrl.envs.colregs import Encounter
 from usv_torchrl.envs.usv_env import USVEnv
 from usv_torchrl.scenario import Scenario
 
@@ -85,6 +99,8 @@ class Future(NamedTuple):
     #: radians beyond ``no_port_tolerance_deg`` to port of an encounter's course before its pass,
     #: summed over the steps (zero without ``no_port_cost``)
     rule_port: torch.Tensor
+    #: encounters passed on the wrong side (zero without ``pass_side_cost``)
+    wrong_side: torch.Tensor
 
 
 class RolloutPlanner(TensorDictModuleBase):
@@ -105,6 +121,9 @@ class RolloutPlanner(TensorDictModuleBase):
         block: the steps a held Gaussian perturbation lasts.
         vessel_margin, near_miss_cost: the near-miss term of the score.
         port_turn_cost: the cost of a radian of port turn while giving way (0: none; module docstring).
+        stand_on, no_port_cost, no_port_tolerance_deg, pass_side_cost: the rules' duties (module
+            docstring; off by default); ``stand_on`` needs a base with ``command(observation,
+            heading, speed)`` (the velocity-obstacle planners). On maps without vessels there are none.
         seed: the candidates' random generator.
         out_key: where the action goes (a demonstrator's label: ``"expert_action"``).
     """
@@ -119,7 +138,7 @@ class RolloutPlanner(TensorDictModuleBase):
                  noise_std: float = 1.0, block: int = 4, vessel_margin: float = 1.0,
                  near_miss_cost: float = 1.0, seed: int = 0, out_key: str = "action",
                  port_turn_cost: float = 0.0, stand_on: bool = False, no_port_cost: float = 0.0,
-                 no_port_tolerance_deg: float = 5.0) -> None:
+                 no_port_tolerance_deg: float = 5.0, pass_side_cost: float = 0.0) -> None:
         super().__init__()
         self.out_keys = [out_key]
         fixed = 2 + len(self.BIASES)
@@ -128,7 +147,8 @@ class RolloutPlanner(TensorDictModuleBase):
                 raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
         for name, value in (("noise_std", noise_std), ("vessel_margin", vessel_margin),
                             ("near_miss_cost", near_miss_cost), ("port_turn_cost", port_turn_cost),
-                            ("no_port_cost", no_port_cost), ("no_port_tolerance_deg", no_port_tolerance_deg)):
+                            ("no_port_cost", no_port_cost), ("no_port_tolerance_deg", no_port_tolerance_deg),
+                            ("pass_side_cost", pass_side_cost)):
             if not value >= 0:
                 raise ValueError(f"{name} must be >= 0, got {value!r}")
         n = env.batch_size[0]
@@ -158,10 +178,11 @@ class RolloutPlanner(TensorDictModuleBase):
         #: the stand-on duties (rule 17(a)(i)) the planner keeps where the model says it safely can
         self.duty, self.stand_on = None, bool(stand_on)
         self.no_port_cost, self.no_port_tolerance = float(no_port_cost), math.radians(no_port_tolerance_deg)
+        self.pass_side_cost = float(pass_side_cost)
         if stand_on and not hasattr(base, "command"):
             raise ValueError("stand_on needs a base with command(observation, heading, speed) "
                              "(a velocity-obstacle planner)")
-        if (stand_on or self.no_port_cost) and any(s.vessels for s in env.scenarios):  # (no vessels: no duties)
+        if (stand_on or self.no_port_cost or pass_side_cost) and any(s.vessels for s in env.scenarios):
             self.duty = ColregsDuties(env, horizon=horizon)
         #: boats that kept a stand-on hold at the last step (a diagnostic)
         self.held = torch.zeros(n, dtype=torch.bool, device=env.device)
@@ -175,7 +196,8 @@ class RolloutPlanner(TensorDictModuleBase):
         (``R = rows``); the base's own state is left as it was. ``hold``: ``(heading, speed, steps)``,
         each ``[R]``: row ``r`` keeps that course (world, rad) and speed for its first ``steps[r]``
         steps (the base's ``command``) instead of the base's action. ``duties``: the ``[R, V]``
-        tensors of :meth:`ColregsDuties.passing` (rows ``r``), for ``no_port_cost``."""
+        tensors of :meth:`ColregsDuties.passing` (rows ``r``), for ``no_port_cost`` and
+        ``pass_side_cost``."""
         # The model is this planner's own env: its state is set row by row and it is stepped with
         # ``_step`` (no reset, no spec checks: the futures end where the horizon does).
         model, base = self.model, self.base
@@ -191,7 +213,7 @@ class RolloutPlanner(TensorDictModuleBase):
         score = torch.zeros(boats.shape[0], device=noise.device)
         first = after_first = None
         port_turn = torch.zeros(boats.shape[0], device=noise.device)
-        rule_port = torch.zeros_like(port_turn)
+        rule_port, wrong_side = torch.zeros_like(port_turn), torch.zeros_like(port_turn)
         for t in range(self.horizon):
             action = (base(td).get("action") + noise[:, t]).clamp(-1.0, 1.0)
             if hold is not None:
@@ -212,7 +234,18 @@ class RolloutPlanner(TensorDictModuleBase):
                 port_turn = port_turn + torch.where(alive, port, 0.0)
             if duties is not None:  # the rules until each encounter's pass, those begun in the future too
                 heading = out.get("heading").reshape(-1)
+                before = duties
                 duties = self.duty.advance(duties, out.get("position"), heading, out.get("vessel_position"))
+                if self.pass_side_cost:  # as the metrics judge the side: at the pass, the state before
+                    passes = duties["passed"] & ~before["passed"]
+                    offset = before["q"] - before["p"].unsqueeze(1)
+                    ahead = (offset * before["w"]).sum(-1) <= 0.0  # the boat ahead along the vessel's course
+                    side = torch.remainder(torch.atan2(offset[..., 1], offset[..., 0]) - before["heading"].unsqueeze(1)
+                                           + math.pi, 2 * math.pi) - math.pi  # the vessel's bearing, + port
+                    role = duties["role"]
+                    wrong = passes & (((role == int(Encounter.CROSSING_GIVE_WAY)) & ahead)
+                                      | ((role == int(Encounter.HEAD_ON)) & (side <= 0.0)))
+                    wrong_side = wrong_side + torch.where(alive, wrong.sum(-1).to(wrong_side.dtype), 0.0)
                 port = torch.remainder(heading.unsqueeze(1) - duties["begin_heading"] + math.pi, 2 * math.pi) - math.pi
                 over = torch.where(duties["no_port"], port - self.no_port_tolerance, 0.0)
                 rule_port = rule_port + torch.where(alive, over.clamp_min(0.0).amax(-1), 0.0)
@@ -223,10 +256,10 @@ class RolloutPlanner(TensorDictModuleBase):
             score = score - torch.where(truncated, obs[:, 4] * scale, 0.0)
             alive = alive & ~ended
         score = score - torch.where(alive, obs[:, 4] * scale, 0.0) - self.port_turn_cost * port_turn \
-            - self.no_port_cost * rule_port
+            - self.no_port_cost * rule_port - self.pass_side_cost * wrong_side
         if stateful:
             base.set_tracks(saved)
-        return Future(score, first, after_first, port_turn, rule_port)
+        return Future(score, first, after_first, port_turn, rule_port, wrong_side)
 
     def candidates(self, committed: torch.Tensor) -> torch.Tensor:
         """The ``samples`` perturbation sequences ``[B, samples, horizon, 2]`` of boats whose committed
@@ -252,7 +285,7 @@ class RolloutPlanner(TensorDictModuleBase):
         duties = None
         if self.duty is not None:
             self.duty.update(state)
-            if self.no_port_cost:
+            if self.no_port_cost or self.pass_side_cost:
                 duties = self.duty.passing()
 
         def rows_of(boats):  # the duties of the model rows' boats

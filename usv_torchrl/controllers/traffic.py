@@ -11,7 +11,7 @@ name                       policy                                               
 ``path_follower_replan``   :class:`ReplanningPathFollower`                          plain
 ``vo_rollout``             :class:`RolloutPlanner` over ``vo_current``              as vo_current
 ``vo_colregs_rollout``     :class:`RolloutPlanner` over ``vo_colregs``, keeping     as vo_current
-                           the rules' duties (stand-on hold, no port turn)
+                           the rules' duties (stand-on, no port turn, side)
 =========================  ======================================================  ==============
 
 All see ``TRAFFIC_K_VESSELS`` vessel slots (the random traffic suites have up to 8 vessels per
@@ -68,8 +68,10 @@ def traffic_policy(name: str, env):
         return RolloutPlanner(env, VelocityObstaclePolicy.from_env(env, current_aware=True))
     if name == "vo_colregs_rollout":
         # keeping the rules' duties as the metrics judge them (the stand-on hold, no port turn of an
-        # encounter's course until its pass), near misses 5 a step: the costs chosen on the traffic
-        # maps of seed 7002, the port-turn cost on 60 of them (docs/baselines.md)
+        # encounter's course until its pass, the side it is passed on), near misses 5 a step: the
+        # costs chosen on the traffic maps of seed 7002, the port-turn cost on 60 of them
+        # (docs/baselines.md)
         return RolloutPlanner(env, ColregsVelocityObstaclePolicy.from_env(env, current_aware=True),
-                              port_turn_cost=20.0, stand_on=True, no_port_cost=20.0, near_miss_cost=5.0)
+                              port_turn_cost=20.0, stand_on=True, no_port_cost=20.0, near_miss_cost=5.0,
+                              pass_side_cost=100.0)
     raise ValueError(f"unknown traffic baseline {name!r} (known: {', '.join(TRAFFIC_BUILTINS)})")
