@@ -242,3 +242,15 @@ def test_passing_ahead_of_a_vessel_the_boat_gives_way_to_is_counted_at_the_pass(
     cheap, costly = future(10.0), future(50.0)
     assert cheap.wrong_side[0].item() == costly.wrong_side[0].item() == 1.0
     assert costly.score[0].item() == pytest.approx(cheap.score[0].item() - 40.0)
+
+
+def test_the_colregs_look_ahead_builtin_keeps_the_duties():
+    from usv_torchrl.controllers.traffic import VO_COLREGS_ROLLOUT, traffic_policy
+
+    env = make_suite_env([STAND_ON], traffic_env_options("vo_colregs_rollout", default_env_options()))
+    planner = traffic_policy("vo_colregs_rollout", env)
+    assert isinstance(planner.duty, ColregsDuties) and planner.stand_on
+    assert (planner.no_port_cost, planner.pass_side_cost, planner.near_miss_cost, planner.port_turn_cost) == (
+        VO_COLREGS_ROLLOUT["no_port_cost"], VO_COLREGS_ROLLOUT["pass_side_cost"], VO_COLREGS_ROLLOUT["near_miss_cost"],
+        VO_COLREGS_ROLLOUT["port_turn_cost"])
+    assert traffic_policy("vo_rollout", env).duty is None  # the plain look-ahead keeps no duties

@@ -51,8 +51,8 @@ what the traffic and Imazu suites hold). It reads the state of the env it is bui
 (``USVEnv.get_sim_state``), so it sails only that env.
 
 Cost: ``horizon`` model steps of the base planner on ``rows`` boats for the check, and as many
-for every ``rows // samples`` boats searching, per step; on the suites 10-30 times the base
-planner's time (``docs/baselines.md``).
+for every ``rows // samples`` boats searching, per step, and one more pass where a boat must hold
+(``stand_on``); on the suites 10-70 times the base planner's time (``docs/baselines.md``).
 """
 
 from __future__ import annotations

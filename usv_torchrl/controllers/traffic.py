@@ -32,12 +32,18 @@ from usv_torchrl.controllers.replanning import ReplanningPathFollower
 from usv_torchrl.controllers.rollout import RolloutPlanner
 from usv_torchrl.controllers.velocity_obstacle import VelocityObstaclePolicy
 
-__all__ = ["TRAFFIC_BUILTINS", "TRAFFIC_K_VESSELS", "traffic_env_options", "traffic_policy"]
+__all__ = ["TRAFFIC_BUILTINS", "TRAFFIC_K_VESSELS", "VO_COLREGS_ROLLOUT", "traffic_env_options", "traffic_policy"]
 
 TRAFFIC_BUILTINS = ("vo", "vo_colregs", "vo_current", "apf_moving", "path_follower_replan", "vo_rollout",
                     "vo_colregs_rollout")
 #: vessel slots the traffic baselines observe
 TRAFFIC_K_VESSELS = 8
+#: ``vo_colregs_rollout``'s look-ahead settings: the rules' duties kept as the metrics judge them
+#: (the stand-on hold, no port turn of an encounter's course until its pass, the side it is passed
+#: on), port turns while giving way and near misses costed. Chosen on the traffic maps of seed
+#: 7002 (``benchmarks/rollout_settings.py``; docs/baselines.md, "Keeping the rules' duties").
+VO_COLREGS_ROLLOUT = dict(port_turn_cost=20.0, stand_on=True, no_port_cost=20.0, near_miss_cost=5.0,
+                          pass_side_cost=100.0)
 
 
 def traffic_env_options(name: str, options: dict[str, Any]) -> dict[str, Any]:
@@ -67,11 +73,6 @@ def traffic_policy(name: str, env):
     if name == "vo_rollout":
         return RolloutPlanner(env, VelocityObstaclePolicy.from_env(env, current_aware=True))
     if name == "vo_colregs_rollout":
-        # keeping the rules' duties as the metrics judge them (the stand-on hold, no port turn of an
-        # encounter's course until its pass, the side it is passed on), near misses 5 a step: the
-        # costs chosen on the traffic maps of seed 7002, the port-turn cost on 60 of them
-        # (docs/baselines.md)
         return RolloutPlanner(env, ColregsVelocityObstaclePolicy.from_env(env, current_aware=True),
-                              port_turn_cost=20.0, stand_on=True, no_port_cost=20.0, near_miss_cost=5.0,
-                              pass_side_cost=100.0)
+                              **VO_COLREGS_ROLLOUT)
     raise ValueError(f"unknown traffic baseline {name!r} (known: {', '.join(TRAFFIC_BUILTINS)})")
