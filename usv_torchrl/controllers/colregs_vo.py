@@ -91,7 +91,7 @@ class ColregsVelocityObstaclePolicy(VelocityObstaclePolicy):
         self, k: int, k_vessels: int, obs_scale: float = 10.0, limits=None, *, observe_current: bool = False,
         vessel_margin: float = 1.3, risk_horizon: float = 15.0, engage_band: float = 8.0,
         min_alteration_deg: float = 30.0, alteration_weight: float = 4.0, stand_on_action_time: float = 9.0,
-        action_distance: float = 2.5, match_radius: float = 0.6, pass_opening: float = 0.0, **params,
+        action_distance: float = 2.5, match_radius: float = 0.6, **params,
     ) -> None:
         super().__init__(k, k_vessels, obs_scale, limits, observe_current=observe_current,
                          vessel_margin=vessel_margin, **params)
@@ -101,8 +101,6 @@ class ColregsVelocityObstaclePolicy(VelocityObstaclePolicy):
                             ("match_radius", match_radius)):
             if not value > 0:
                 raise ValueError(f"{name} must be > 0, got {value!r}")
-        if not pass_opening >= 0:
-            raise ValueError(f"pass_opening must be >= 0, got {pass_opening!r}")
         if not k_vessels:
             raise ValueError("ColregsVelocityObstaclePolicy needs vessel slots (k_vessels > 0)")
         self.risk_horizon, self.engage_band = float(risk_horizon), float(engage_band)
@@ -110,7 +108,6 @@ class ColregsVelocityObstaclePolicy(VelocityObstaclePolicy):
         self.alteration_weight = float(alteration_weight)
         self.stand_on_action_time, self.action_distance = float(stand_on_action_time), float(action_distance)
         self.match_radius = float(match_radius)
-        self.pass_opening = float(pass_opening)
         self._tracks: dict[str, torch.Tensor] | None = None
 
     def _match(self, n: int, position_w: torch.Tensor, valid: torch.Tensor, new_episode: torch.Tensor):
@@ -145,7 +142,7 @@ class ColregsVelocityObstaclePolicy(VelocityObstaclePolicy):
         matched, index = self._match(n, position_w, ves.valid, step_count.reshape(n) == 0)
         tr = self._tracks if self._tracks is not None and self._tracks["role"].shape == matched.shape else dict(
             role=torch.zeros_like(index), ref=psi[:, None].expand_as(clearance),
-            speed=speed[:, None].expand_as(clearance), acting=torch.zeros_like(matched), closest=clearance)
+            speed=speed[:, None].expand_as(clearance), acting=torch.zeros_like(matched))
 
         def inherit(key, fresh):
             return torch.where(matched, tr[key].gather(1, index), fresh)
@@ -154,7 +151,6 @@ class ColregsVelocityObstaclePolicy(VelocityObstaclePolicy):
         ref = inherit("ref", psi[:, None].expand_as(clearance))
         v0 = inherit("speed", speed[:, None].expand_as(clearance))
         acting = inherit("acting", torch.zeros_like(matched))
-        closest = inherit("closest", clearance)
         margin = ves.reach + self.vessel_margin
         risk = ves.valid & (ves.dcpa < margin) & (ves.tcpa > 0) & (ves.tcpa <= self.risk_horizon)
         begins = risk & (role == 0)
@@ -166,11 +162,8 @@ class ColregsVelocityObstaclePolicy(VelocityObstaclePolicy):
         # (a boat getting under way holds the speed it is making for, not the rest it starts from)
         under_way = torch.where(step_count.reshape(n) < 2, lim.max_speed, speed)
         v0 = torch.where(begins, under_way[:, None], v0)
-        closest = torch.where(begins, clearance, torch.minimum(closest, clearance))
         lasts = (ves.valid & (ves.tcpa > 0) & (ves.tcpa <= 2 * self.risk_horizon)
                  & (ves.dcpa < margin + self.engage_band))
-        if self.pass_opening:  # rule 8(d): kept until the range has opened, past and clear
-            lasts = lasts | (ves.valid & (role > 0) & (clearance < closest + self.pass_opening))
         role = torch.where(lasts, role, 0)
         give_way = (role == _GIVE_WAY[0]) | (role == _GIVE_WAY[1])
         stand_on = (role == _STAND_ON[0]) | (role == _STAND_ON[1])
@@ -227,7 +220,7 @@ class ColregsVelocityObstaclePolicy(VelocityObstaclePolicy):
         ref = torch.where(busy, _wrap(psi + chosen_heading)[:, None], ref)
         v0 = torch.where(busy, chosen_speed[:, None], v0)
         self._tracks = dict(position=position_w, velocity=velocity_w, role=role, ref=ref, speed=v0,
-                            acting=acting, closest=closest)
+                            acting=acting)
         return chosen_heading, chosen_speed
 
     def get_tracks(self) -> dict[str, torch.Tensor] | None:

@@ -175,7 +175,7 @@ class RolloutPlanner(TensorDictModuleBase):
         self.plan = torch.zeros(n, horizon, 2, device=env.device)
         #: boats that searched at the last step (a diagnostic)
         self.searched = torch.zeros(n, dtype=torch.bool, device=env.device)
-        #: the stand-on duties (rule 17(a)(i)) the planner keeps where the model says it safely can
+        #: the boats' duties under the rules (None without any asked for, or on maps without vessels)
         self.duty, self.stand_on = None, bool(stand_on)
         self.no_port_cost, self.no_port_tolerance = float(no_port_cost), math.radians(no_port_tolerance_deg)
         self.pass_side_cost = float(pass_side_cost)
