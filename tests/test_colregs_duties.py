@@ -60,7 +60,7 @@ def test_the_thresholds_are_the_metrics():
     defaults = EncounterRules()
     params = inspect.signature(ColregsDuties.__init__).parameters
     for name in ("detection_range", "risk_horizon", "escape_horizon", "safety_domain", "action_distance",
-                 "stand_on_action_time", "min_alteration_deg"):
+                 "stand_on_action_time"):
         assert params[name].default == getattr(defaults, name), name
 
 

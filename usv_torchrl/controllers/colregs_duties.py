@@ -26,8 +26,8 @@ velocities are each state's last displacement over ``dt``, as the metrics take t
   ``crossing_give_way`` or ``overtaking``) **suspends** the hold, and the course and speed to keep
   after it are those of the next step;
 * from the beginning to the pass, a ``head_on``, ``crossing_give_way`` or ``crossing_stand_on``
-  boat must **not turn to port** of the course it had at the beginning by ``min_alteration_deg``
-  or more (the metrics' ``port alteration``).
+  boat must **not turn to port** of the course it had at the beginning by 10 deg or more (the
+  metrics' ``min_alteration_deg``; their ``port alteration``).
 
 :meth:`ColregsDuties.passing` gives these courses per vessel; :meth:`ColregsDuties.hold` gives,
 per boat, whether a hold is required now, the course and speed to keep, and for how many more
@@ -36,8 +36,6 @@ would sail before the first state at which action is permitted).
 """
 
 from __future__ import annotations
-
-import math
 
 import torch
 
@@ -65,14 +63,13 @@ class ColregsDuties:
 
     def __init__(self, env, *, horizon: int = 20, detection_range: float = 30.0, risk_horizon: float = 15.0,
                  escape_horizon: float = 30.0, safety_domain: float = 1.0, action_distance: float = 2.0,
-                 stand_on_action_time: float = 10.0, min_alteration_deg: float = 10.0) -> None:
+                 stand_on_action_time: float = 10.0) -> None:
         if not (isinstance(horizon, int) and horizon >= 1):
             raise ValueError(f"horizon must be an int >= 1, got {horizon!r}")
         self.env, self.horizon, self.dt = env, horizon, float(env.limits.dt)
         self.detection_range, self.risk_horizon, self.escape_horizon = detection_range, risk_horizon, escape_horizon
         self.safety_domain, self.action_distance = safety_domain, action_distance
         self.stand_on_action_time = stand_on_action_time
-        self.min_alteration = math.radians(min_alteration_deg)
         dev = env.device
         v = max((len(s.vessels) for s in env.scenarios), default=0)
         if v == 0:
@@ -104,11 +101,11 @@ class ColregsDuties:
         return dict(p=p, q=q, v=v, w=w, heading=heading, maps=maps, fresh=fresh)
 
     def _collision_course(self, p, v, q, w, radius, present):
-        """``(collision_course, risk, tcpa, clearance)`` ``[N, V]`` of boats at ``p``, ``v`` ``[N, 2]``
-        and vessels at ``q``, ``w`` ``[N, V, 2]`` (the metrics' definitions)."""
-        offset = q - p.unsqueeze(1)
+        """``(collision_course, risk, tcpa, clearance)`` ``[..., V]`` of boats at ``p``, ``v`` ``[..., 2]``
+        and vessels at ``q``, ``w`` ``[..., V, 2]`` (the metrics' definitions; broadcast)."""
+        offset = q - p.unsqueeze(-2)
         clearance = offset.norm(dim=-1) - radius
-        dcpa, tcpa = closest_approach(offset, w - v.unsqueeze(1))
+        dcpa, tcpa = closest_approach(offset, w - v.unsqueeze(-2))
         course = (clearance <= self.detection_range) & (dcpa - radius < self.safety_domain) & (tcpa > 0) & present
         return course, course & (tcpa <= self.risk_horizon), tcpa, clearance
 
@@ -175,7 +172,7 @@ class ColregsDuties:
         """The duties of the present state, ``[N, ...]`` tensors, to follow into a model's future
         with :meth:`advance`: among them ``no_port`` ``[N, V]`` (under way as ``head_on``,
         ``crossing_give_way`` or ``crossing_stand_on``: the boat must not turn to port by
-        ``min_alteration_deg`` or more of ``begin_heading``, world rad, its course at the beginning)
+        10 deg or more of ``begin_heading``, world rad, its course at the beginning)
         and ``holding`` (a stand-on duty to keep ``ref_heading`` and ``ref_speed``)."""
         if self.state is None:
             raise RuntimeError("ColregsDuties.passing() before update()")
@@ -201,20 +198,16 @@ class ColregsDuties:
         required = holding.any(-1)
         # the course and speed of the first vessel held for, in the map's order (several held at
         # once began with the boat on one course, unless a suspension moved one)
-        pick = torch.where(holding, torch.arange(holding.shape[1], device=holding.device), holding.shape[1])
-        pick = pick.amin(-1, keepdim=True).clamp_max(holding.shape[1] - 1)
+        pick = holding.int().argmax(-1, keepdim=True)
         heading = s["ref_heading"].gather(1, pick).squeeze(1)
         speed = s["ref_speed"].gather(1, pick).squeeze(1)
         # the held line at constant velocities, t = 1 .. horizon steps ahead: the first permitted state
         t = torch.arange(1, self.horizon + 1, device=holding.device, dtype=speed.dtype) * self.dt  # [H]
         v = speed.unsqueeze(-1) * torch.stack((heading.cos(), heading.sin()), -1)  # [N, 2]
-        radius = s["radius"]
-        offset = (s["q"].unsqueeze(1) + t.view(1, -1, 1, 1) * s["w"].unsqueeze(1)
-                  - (s["p"].unsqueeze(1) + t.view(1, -1, 1) * v.unsqueeze(1)).unsqueeze(2))  # [N, H, V, 2]
-        clearance = offset.norm(dim=-1) - radius.unsqueeze(1)
-        dcpa, tcpa = closest_approach(offset, (s["w"] - v.unsqueeze(1)).unsqueeze(1))
-        risk = (clearance <= self.detection_range) & (dcpa - radius.unsqueeze(1) < self.safety_domain) \
-            & (tcpa > 0) & (tcpa <= self.risk_horizon)
+        p = s["p"].unsqueeze(1) + t.view(1, -1, 1) * v.unsqueeze(1)  # [N, H, 2]
+        q = s["q"].unsqueeze(1) + t.view(1, -1, 1, 1) * s["w"].unsqueeze(1)  # [N, H, V, 2]
+        _, risk, tcpa, clearance = self._collision_course(p, v.unsqueeze(1).expand_as(p), q, s["w"].unsqueeze(1),
+                                                          s["radius"].unsqueeze(1), s["present"].unsqueeze(1))
         before = torch.cat((s["clearance"].unsqueeze(1), clearance[:, :-1]), 1)
         done = (clearance <= self.action_distance) | (risk & (tcpa <= self.stand_on_action_time)) | (clearance > before)
         done = done | ~holding.unsqueeze(1)  # only the vessels held for

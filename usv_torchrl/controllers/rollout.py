@@ -67,6 +67,7 @@ from tensordict.nn import TensorDictModuleBase
 
 from usv_torchrl.controllers.colregs_duties import ColregsDuties
 from usv_torchrl.envs.colregs import Encounter
+from usv_torchrl.envs.kinematics import wrap_angle
 from usv_torchrl.envs.usv_env import USVEnv
 from usv_torchrl.scenario import Scenario
 
@@ -217,7 +218,7 @@ class RolloutPlanner(TensorDictModuleBase):
         for t in range(self.horizon):
             action = (base(td).get("action") + noise[:, t]).clamp(-1.0, 1.0)
             if hold is not None:
-                turn = torch.remainder(hold[0] - td.get("heading").reshape(-1) + math.pi, 2 * math.pi) - math.pi
+                turn = wrap_angle(hold[0] - td.get("heading").reshape(-1))
                 kept = base.command(td.get("observation"), turn, hold[1])
                 action = torch.where((t < hold[2]).unsqueeze(-1), kept, action)
             if first is None:
@@ -240,13 +241,13 @@ class RolloutPlanner(TensorDictModuleBase):
                     passes = duties["passed"] & ~before["passed"]
                     offset = before["q"] - before["p"].unsqueeze(1)
                     ahead = (offset * before["w"]).sum(-1) <= 0.0  # the boat ahead along the vessel's course
-                    side = torch.remainder(torch.atan2(offset[..., 1], offset[..., 0]) - before["heading"].unsqueeze(1)
-                                           + math.pi, 2 * math.pi) - math.pi  # the vessel's bearing, + port
+                    # the vessel's bearing, + port
+                    side = wrap_angle(torch.atan2(offset[..., 1], offset[..., 0]) - before["heading"].unsqueeze(1))
                     role = duties["role"]
                     wrong = passes & (((role == int(Encounter.CROSSING_GIVE_WAY)) & ahead)
                                       | ((role == int(Encounter.HEAD_ON)) & (side <= 0.0)))
                     wrong_side = wrong_side + torch.where(alive, wrong.sum(-1).to(wrong_side.dtype), 0.0)
-                port = torch.remainder(heading.unsqueeze(1) - duties["begin_heading"] + math.pi, 2 * math.pi) - math.pi
+                port = wrap_angle(heading.unsqueeze(1) - duties["begin_heading"])
                 over = torch.where(duties["no_port"], port - self.no_port_tolerance, 0.0)
                 rule_port = rule_port + torch.where(alive, over.clamp_min(0.0).amax(-1), 0.0)
             score = score + torch.where(alive & success, _EVENT + self.horizon - t, 0.0)
