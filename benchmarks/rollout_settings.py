@@ -18,20 +18,17 @@ import sys
 import time
 from pathlib import Path
 
-import torch
-
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
+from suite_cli import add_suite_arguments, baseline_env, load_suite  # noqa: E402
 from traffic_baselines import _failures  # noqa: E402
 
 from usv_torchrl.controllers.colregs_vo import ColregsVelocityObstaclePolicy  # noqa: E402
 from usv_torchrl.controllers.rollout import RolloutPlanner  # noqa: E402
-from usv_torchrl.controllers.traffic import VO_COLREGS_ROLLOUT, traffic_env_options  # noqa: E402
-from usv_torchrl.envs.first_episode import make_suite_env  # noqa: E402
-from usv_torchrl.evaluate import default_env_options, with_guidance_margin  # noqa: E402
-from usv_torchrl.evaluation.suite import named_suite_config, suite_evaluation, suite_maps  # noqa: E402
+from usv_torchrl.controllers.traffic import VO_COLREGS_ROLLOUT  # noqa: E402
+from usv_torchrl.evaluation.suite import suite_evaluation  # noqa: E402
 
 INTS = ("horizon", "samples", "block", "rows", "seed")
 BOOLS = ("stand_on",)
@@ -50,26 +47,18 @@ def parse_settings(text: str) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--suite", default="traffic", choices=("traffic", "imazu", "currents"))
-    parser.add_argument("--seed", type=int, default=None, help="a generated suite's maps from this seed")
-    parser.add_argument("--maps", type=int, default=None, help="the first N maps of a generated suite")
+    add_suite_arguments(parser)
     parser.add_argument("--set", action="append", default=None, help="settings over the builtin's (repeatable)")
     parser.add_argument("--failures", action="store_true")
-    parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
-    torch.set_num_threads(args.threads)
-    torch.set_grad_enabled(False)
-    config = named_suite_config(args.suite, args.maps, args.seed)
-    maps = suite_maps(config)
-    options = with_guidance_margin(traffic_env_options("vo_colregs_rollout", default_env_options()),
-                                   config.get("guidance_margin"))
+    config, maps = load_suite(args)
     print(f"builtin: {VO_COLREGS_ROLLOUT}")
     print("| settings | maps | success | collision | near miss | COLREG compliant | median path ratio | s |")
     print("|---|---|---|---|---|---|---|---|")
     failures = []
     for text in args.set or [""]:
         settings = dict(VO_COLREGS_ROLLOUT, **parse_settings(text))
-        env = make_suite_env(maps, options, config.get("max_steps"))
+        env = baseline_env("vo_colregs_rollout", config, maps)
         planner = RolloutPlanner(env, ColregsVelocityObstaclePolicy.from_env(env, current_aware=True), **settings)
         t = time.perf_counter()
         result = suite_evaluation(planner, maps, {}, env=env, policy_name="vo_colregs_rollout")

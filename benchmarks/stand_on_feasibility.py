@@ -35,13 +35,14 @@ from shapely.ops import unary_union
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from usv_torchrl.controllers.traffic import traffic_env_options, traffic_policy  # noqa: E402
-from usv_torchrl.envs.first_episode import make_suite_env, suite_rollout  # noqa: E402
+from suite_cli import add_suite_arguments, baseline_env, load_suite  # noqa: E402
+
+from usv_torchrl.controllers.traffic import traffic_policy  # noqa: E402
+from usv_torchrl.envs.first_episode import suite_rollout  # noqa: E402
 from usv_torchrl.envs.vessels import closest_approach  # noqa: E402
-from usv_torchrl.evaluate import default_env_options, with_guidance_margin  # noqa: E402
 from usv_torchrl.evaluation.encounters import EncounterRules, episode_encounters  # noqa: E402
-from usv_torchrl.evaluation.suite import named_suite_config, suite_maps  # noqa: E402
 from usv_torchrl.scenario.free_water import obstacle_geometries  # noqa: E402
 
 STAND_ON = ("crossing_stand_on", "overtaken")
@@ -72,15 +73,10 @@ def held_line(p: torch.Tensor, q: torch.Tensor, radius: float, b: int, dt: float
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--policies", nargs="+", default=["vo_colregs"], help="traffic baselines")
-    parser.add_argument("--maps", type=int, default=None, help="the first N maps of the suite")
-    parser.add_argument("--seed", type=int, default=None, help="the suite's maps from this seed")
-    parser.add_argument("--threads", type=int, default=1)
+    add_suite_arguments(parser, choose_suite=False)
     args = parser.parse_args()
-    torch.set_num_threads(args.threads)
-    torch.set_grad_enabled(False)
     rules = EncounterRules()
-    config = named_suite_config("traffic", args.maps, args.seed)
-    maps = suite_maps(config)
+    config, maps = load_suite(args)
     water = [unary_union(obstacle_geometries(s)).union(box(0, 0, *s.size).exterior.buffer(s.safety_radius))
              for s in maps]
 
@@ -88,8 +84,7 @@ def main() -> None:
           "by the map | compliance with the forced counted compliant |")
     print("|---|---:|---:|---:|---:|---:|---:|")
     for name in args.policies:
-        options = with_guidance_margin(traffic_env_options(name, default_env_options()), config.get("guidance_margin"))
-        env = make_suite_env(maps, options, config.get("max_steps"))
+        env = baseline_env(name, config, maps)
         td, ep = suite_rollout(traffic_policy(name, env), env)
         nxt = td.get("next")
         vessels = torch.cat((td.get("vessel_position")[:, :1], nxt.get("vessel_position")), 1).double()

@@ -30,11 +30,12 @@ from tensordict.nn import TensorDictModuleBase
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from usv_torchrl.controllers.traffic import TRAFFIC_BUILTINS, traffic_env_options, traffic_policy  # noqa: E402
-from usv_torchrl.envs.first_episode import make_suite_env, suite_rollout  # noqa: E402
-from usv_torchrl.evaluate import default_env_options, with_guidance_margin  # noqa: E402
-from usv_torchrl.evaluation.suite import named_suite_config, suite_maps  # noqa: E402
+from suite_cli import add_suite_arguments, baseline_env, load_suite  # noqa: E402
+
+from usv_torchrl.controllers.traffic import TRAFFIC_BUILTINS, traffic_policy  # noqa: E402
+from usv_torchrl.envs.first_episode import suite_rollout  # noqa: E402
 
 
 class NoisyPlanner(TensorDictModuleBase):
@@ -71,22 +72,13 @@ def _vessel_hit(scenario, td, row: int, last: int) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--suite", default="traffic", choices=("traffic", "currents", "imazu"))
+    add_suite_arguments(parser)
     parser.add_argument("--policy", default="vo_current", choices=TRAFFIC_BUILTINS)
     parser.add_argument("--tries", type=int, default=1024, help="noisy boats per failed map")
-    parser.add_argument("--seed", type=int, default=None, help="a generated suite's maps from this seed")
-    parser.add_argument("--maps", type=int, default=None, help="first N maps of a generated suite")
-    parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
-    torch.set_num_threads(args.threads)
-    torch.set_grad_enabled(False)
-
-    config = named_suite_config(args.suite, args.maps, args.seed)
-    maps = suite_maps(config)
-    margin, max_steps = config.get("guidance_margin"), config.get("max_steps")
-    options = with_guidance_margin(traffic_env_options(args.policy, default_env_options()), margin)  # as evaluate_suite
+    config, maps = load_suite(args)
     # the planner alone on every map at once, as the suite sails it: its failures and how they ended
-    env = make_suite_env(maps, options, max_steps)
+    env = baseline_env(args.policy, config, maps)
     planned, outcome = suite_rollout(traffic_policy(args.policy, env), env)
     failed = [i for i, ok in enumerate(outcome["success"]) if not ok]
     sigma = torch.linspace(0.0, 1.0, args.tries)
@@ -98,7 +90,7 @@ def main() -> None:
     found = 0
     for i in failed:
         t = time.perf_counter()
-        env = make_suite_env([maps[i]] * args.tries, options, max_steps)
+        env = baseline_env(args.policy, config, [maps[i]] * args.tries)
         _, episode = suite_rollout(NoisyPlanner(traffic_policy(args.policy, env), sigma, seed=i), env)
         arrived = torch.as_tensor(episode["success"])
         found += bool(arrived.any())
