@@ -24,6 +24,7 @@ from usv_torchrl.controllers.rollout import RolloutPlanner
 from usv_torchrl.controllers.traffic import traffic_env_options
 from usv_torchrl.envs.colregs import Encounter
 from usv_torchrl.envs.first_episode import make_suite_env
+from usv_torchrl.envs.usv_env import USVEnvConfig
 from usv_torchrl.evaluate import default_env_options
 from usv_torchrl.evaluation.encounters import EncounterRules
 from usv_torchrl.scenario import Scenario, Vessel
@@ -40,7 +41,7 @@ def scripted(vessels: list[Vessel], headings: dict[int, float] | None = None):
     scripted tracks, steps 0-24 (the boat's heading in rad from ``headings`` {step: rad}, 0 otherwise;
     its positions stay on the x axis: only the bookkeeping of headings is checked with them)."""
     scenario = SimpleNamespace(vessels=vessels)
-    env = SimpleNamespace(limits=SimpleNamespace(dt=1.0), device="cpu", scenarios=[scenario])
+    env = SimpleNamespace(limits=USVEnvConfig().kinematics, device="cpu", scenarios=[scenario])
     duties = ColregsDuties(env)
     states, heading = [], 0.0
     for t in range(25):
@@ -175,9 +176,10 @@ def test_the_planner_keeps_a_stand_on_hold_where_its_base_would_turn():
 
 def test_a_port_turn_of_an_encounters_course_is_searched_and_turned_less():
     options = traffic_env_options("vo_colregs_rollout", default_env_options())
-    # a vessel from starboard heading for the boat at rest: a crossing, the boat gives way from step 0
+    # a vessel from starboard heading for where the boat, at rest, is after 15 s full ahead from its
+    # first step (0.8 m/s: the first state's velocity, as the metrics take it): it gives way from step 0
     give_way = Scenario(size=(40, 40), start=(2, 20), goal=(38, 20), name="give_way",
-                        vessels=(Vessel((2, 5), 90, 1.0, 0.5),)).validate()
+                        vessels=(Vessel((14, 5), 90, 1.0, 0.5),)).validate()
     env = make_suite_env([give_way], options)
     planner = RolloutPlanner(env, PortTurner(), no_port_cost=20.0)
     action = planner(env.reset()).get("action")

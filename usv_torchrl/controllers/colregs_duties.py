@@ -89,7 +89,12 @@ class ColregsDuties:
         p, q, heading = sim["_position"], sim["_vessel_position"][:, : self.radius.shape[1]], sim["_heading"]
         maps = sim["_map_index"]
         fresh = sim["_steps"] == 0
-        v_now = sim["_speed"].unsqueeze(-1) * torch.stack((heading.cos(), heading.sin()), -1)
+        # at an episode's first state (at rest) the metrics' velocity is the first step's: taken
+        # here as full ahead, and judged again with the step sailed at the next state (_step)
+        limits = self.env.limits
+        speed = sim["_speed"] + torch.where(fresh, limits.max_acceleration * limits.dt, 0.0)
+        speed = speed.clamp(limits.min_speed, limits.max_speed)
+        v_now = speed.unsqueeze(-1) * torch.stack((heading.cos(), heading.sin()), -1)
         vh = sim["_vessel_heading"][:, : self.radius.shape[1]]
         w_now = self.speed[maps].unsqueeze(-1) * torch.stack((vh.cos(), vh.sin()), -1)
         prev = self.state
@@ -129,6 +134,12 @@ class ColregsDuties:
         """The duties at a state from those of the state before (``prev``; None: none yet): boats at
         ``p``, ``v`` ``[N, 2]`` heading ``heading [N]``, vessels at ``q``, ``w`` ``[N, V, 2]`` of hull
         ``radius [N, V]`` (``present``: the slots that hold one), ``fresh [N]``: a new episode."""
+        if prev is not None and bool(prev["first"].any()):
+            # the episode's first state judged again with the velocities of the step sailed from it
+            # (the metrics'), in place of the estimate it was judged with
+            again = self._step(None, prev["p"], prev["heading"], v, prev["q"], w, radius, present, prev["first"])
+            first = prev["first"]
+            prev = {k: torch.where(first.view(-1, *(1,) * (x.dim() - 1)), again[k], x) for k, x in prev.items()}
         course, risk, tcpa, clearance = self._collision_course(p, v, q, w, radius, present)
         speed = v.norm(dim=-1)
         n, nv = clearance.shape
@@ -136,7 +147,7 @@ class ColregsDuties:
             zeros = torch.zeros(n, nv, device=p.device)
             prev = dict(role=zeros.long(), begun=zeros.bool(), passed=zeros.bool(), permitted=zeros.bool(),
                         pending=zeros.bool(), ref_heading=zeros, ref_speed=zeros, clearance=clearance,
-                        begin_heading=zeros)
+                        begin_heading=zeros, at_risk=zeros.bool())
         new = fresh.unsqueeze(-1)
         begun = prev["begun"] & ~new
         # the pass: the range opened since the last state
@@ -152,7 +163,10 @@ class ColregsDuties:
         begin_heading = torch.where(begins, headings, prev["begin_heading"])
         ref_speed = torch.where(begins, speeds, prev["ref_speed"])
         under_way = begun & ~passed
-        keep_out = (under_way & _isin(role, _KEEP_OUT)).any(-1, keepdim=True)
+        # a duty to keep out of the way suspends a hold once a risk of collision has come (where
+        # the metrics begin such an encounter; before it, the boat stands on)
+        at_risk = (prev["at_risk"] & ~new & begun) | (begun & risk)
+        keep_out = (under_way & at_risk & _isin(role, _KEEP_OUT)).any(-1, keepdim=True)
         stand_on = under_way & _isin(role, _STAND_ON)
         permitted = (prev["permitted"] & ~new) | (stand_on & ((clearance <= self.action_distance)
                                                               | (risk & (tcpa <= self.stand_on_action_time))))
@@ -163,7 +177,7 @@ class ColregsDuties:
         ref_speed = torch.where(resume, speeds, ref_speed)
         pending = (pending & keep_out) | (stand_on & keep_out)
         return dict(p=p, q=q, v=v, w=w, heading=heading, radius=radius, present=present, role=role, begun=begun,
-                    passed=passed,
+                    passed=passed, first=fresh, at_risk=at_risk,
                     permitted=permitted, pending=pending, ref_heading=ref_heading, ref_speed=ref_speed,
                     clearance=clearance, holding=stand_on & ~permitted & ~keep_out & ~pending,
                     begin_heading=begin_heading, no_port=under_way & _isin(role, _NO_PORT))
