@@ -94,6 +94,56 @@ def test_keeping_out_of_the_way_of_another_suspends_the_hold_and_moves_its_cours
             assert heading.item() == pytest.approx(0.05)
 
 
+def test_a_keep_out_duty_suspends_a_hold_only_once_its_risk_has_come():
+    # from port, the boat stands on: within 30 m from step 9 (TCPA 21 s), action permitted at TCPA 10 s;
+    # from starboard, the boat gives way: within 30 m from step 4 (TCPA 21 s), a risk from step 10
+    stand_on, give_way = vessel_from(-90.0, meet=(30.0, 0.0), at=30.0), vessel_from(90.0, meet=(25.0, 0.0), at=25.0)
+    duties, states = scripted([stand_on, give_way])
+    required = []
+    for state in states[:12]:
+        duties.update(state)
+        required.append(bool(duties.hold()[0]))
+    assert duties.state["begun"][0].tolist() == [True, True]
+    # the hold from its beginning until the give-way vessel becomes a risk (the metrics' beginning
+    # of that encounter), then suspended by the duty to keep out of its way
+    assert required == [False] * 9 + [True] + [False] * 2
+
+
+def test_a_role_that_differs_where_the_risk_comes_is_taken_then():
+    # from starboard (give way) within 30 m at step 0, a risk from step 5 (TCPA 15 s); the boat's
+    # heading 1 rad to starboard from step 3 puts the vessel on its port side: crossing, stand-on
+    duties, states = scripted([vessel_from(90.0)], headings={3: -1.0})
+    roles = []
+    for state in states[:7]:
+        duties.update(state)
+        roles.append(Encounter(int(duties.state["role"][0, 0])))
+    give_way, stand_on = Encounter.CROSSING_GIVE_WAY, Encounter.CROSSING_STAND_ON
+    assert roles == [give_way] * 5 + [stand_on] * 2  # the metrics' class: the one at the risk's first step
+    d = duties.passing()
+    assert (d["ref_heading"].item(), d["begin_heading"].item()) == (-1.0, -1.0)  # that state's course
+
+
+def test_an_episodes_first_state_is_judged_with_its_first_steps_velocity():
+    # the boat at rest at step 0, then along the x axis at 1 m/s; a vessel from port meets it at
+    # (20, 0) at 20 s: no collision course at 0.8 m/s (full ahead from rest: the estimate at step 0,
+    # CPA clearance 2.8 m), one at the 1 m/s its first step sailed (as the metrics take state 0's)
+    duties, states = scripted([vessel_from(-90.0)], headings={1: 0.1})
+    states[0]["_speed"] = torch.tensor([0.0])
+    duties.update(states[0])
+    assert duties.state["begun"].tolist() == [[False]]
+    duties.update(states[1])
+    d = duties.passing()
+    # begun at step 0, with its course (0, not step 1's 0.1 rad) and its first step's speed
+    assert d["begun"].tolist() == [[True]] and d["role"].tolist() == [[int(Encounter.CROSSING_STAND_ON)]]
+    assert (d["begin_heading"].item(), d["ref_heading"].item()) == (0.0, 0.0)
+    assert d["ref_speed"].item() == pytest.approx(1.0)
+    # a vessel on a collision course with the boat full ahead from rest is begun at step 0 at once
+    early, at_rest = scripted([vessel_from(-90.0, meet=(16.0, 0.0))])
+    at_rest[0]["_speed"] = torch.tensor([0.0])
+    early.update(at_rest[0])
+    assert early.state["begun"].tolist() == [[True]]
+
+
 def test_no_port_turn_from_the_beginnings_course_until_the_pass():
     overtaken = Vessel((-10.0, 0.5), 0.0, 2.0, 0.3)  # faster, from astern: the boat is overtaken
     duties, states = scripted([vessel_from(90.0), overtaken], headings={3: 0.2})

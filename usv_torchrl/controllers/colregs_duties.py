@@ -8,23 +8,27 @@ and the COLREG planner's own encounter tracks (``usv_torchrl.controllers.colregs
 end and suspend with thresholds of their own.
 :class:`ColregsDuties` follows the metrics' definitions step by step, batched over boats and
 vessels, from the state of the env it watches (the boat's and the vessels' positions and headings;
-velocities are each state's last displacement over ``dt``, as the metrics take them):
+velocities are each state's last displacement over ``dt``, as the metrics take them; an episode's
+first state, the boat at rest, takes the first step's, so it is judged with the boat full ahead on
+its heading and judged again, in place, with the step it sailed once the next state is seen):
 
 * an encounter with a vessel **begins** at the first step of a collision course (hull clearance
   at the CPA below ``safety_domain``, the vessel within ``detection_range``) with
   ``0 < TCPA <= escape_horizon``: where the metrics begin an escape (judged if no risk follows),
   at or before the risk (``TCPA <= risk_horizon``) where they begin it otherwise. Its role is
   fixed then (``usv_torchrl.envs.colregs.classify_encounter``), and so are the course and speed to
-  keep (the metrics take those of the risk's first step where it comes; begun again there, the
-  look-ahead planner kept fewer encounters compliant: 80.9 against 84.2% on the traffic maps its
-  costs were chosen on, ``docs/baselines.md``);
+  keep, unless the role classified where the risk comes (the metrics' class) differs: that one is
+  taken then, with that state's course and speed (the metrics take those of the risk's first step
+  whatever the role; begun again there every time, the look-ahead planner kept fewer encounters
+  compliant: 80.9 against 84.2% on the traffic maps its costs were chosen on, ``docs/baselines.md``);
 * it is **passed** at the first step after which the clearance grows;
 * a stand-on role (``crossing_stand_on``, ``overtaken``) must **hold** from the beginning until
   action is **permitted**, at the first step with the hull clearance within ``action_distance`` or a
   risk of collision (TCPA within ``risk_horizon``) with ``TCPA <= stand_on_action_time``;
 * a step with a duty to keep out of the way (an encounter under way as ``head_on``,
-  ``crossing_give_way`` or ``overtaking``) **suspends** the hold, and the course and speed to keep
-  after it are those of the next step;
+  ``crossing_give_way`` or ``overtaking`` whose risk of collision has come: where the metrics begin
+  it unless it is an escape) **suspends** the hold, and the course and speed to keep after it are
+  those of the next step;
 * from the beginning to the pass, a ``head_on``, ``crossing_give_way`` or ``crossing_stand_on``
   boat must **not turn to port** of the course it had at the beginning by 10 deg or more (the
   metrics' ``min_alteration_deg``; their ``port alteration``).
@@ -162,10 +166,20 @@ class ColregsDuties:
         ref_heading = torch.where(begins, headings, prev["ref_heading"])
         begin_heading = torch.where(begins, headings, prev["begin_heading"])
         ref_speed = torch.where(begins, speeds, prev["ref_speed"])
-        under_way = begun & ~passed
         # a duty to keep out of the way suspends a hold once a risk of collision has come (where
         # the metrics begin such an encounter; before it, the boat stands on)
         at_risk = (prev["at_risk"] & ~new & begun) | (begun & risk)
+        # where the risk comes, the metrics classify the encounter: a role that differs then is
+        # taken, with the references of that state
+        risk_begins = at_risk & ~(prev["at_risk"] & ~new) & ~begins
+        if bool(risk_begins.any()):
+            role_now = self._roles(p, heading, q, w)
+            changed = risk_begins & (role_now != role)
+            role = torch.where(changed, role_now, role)
+            ref_heading = torch.where(changed, headings, ref_heading)
+            begin_heading = torch.where(changed, headings, begin_heading)
+            ref_speed = torch.where(changed, speeds, ref_speed)
+        under_way = begun & ~passed
         keep_out = (under_way & at_risk & _isin(role, _KEEP_OUT)).any(-1, keepdim=True)
         stand_on = under_way & _isin(role, _STAND_ON)
         permitted = (prev["permitted"] & ~new) | (stand_on & ((clearance <= self.action_distance)
