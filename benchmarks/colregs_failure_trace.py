@@ -43,6 +43,7 @@ from usv_torchrl.controllers.traffic import traffic_policy  # noqa: E402
 from usv_torchrl.envs.colregs import Encounter, wrap_degrees  # noqa: E402
 from usv_torchrl.envs.first_episode import suite_rollout  # noqa: E402
 from usv_torchrl.evaluation.encounters import ENCOUNTER_NAMES, EncounterRules, episode_encounters  # noqa: E402
+from usv_torchrl.evaluation.suite import first_episode_tracks  # noqa: E402
 
 STAND_ON = ("crossing_stand_on", "overtaken")
 KEYS = ("role", "begun", "passed", "holding", "permitted", "pending")
@@ -91,18 +92,11 @@ def main() -> None:
     env = baseline_env("vo_colregs_rollout", config, maps)
     recorder = Recorder(traffic_policy("vo_colregs_rollout", env))
     td, ep = suite_rollout(recorder, env)
-    nxt = td.get("next")
-    vessels = torch.cat((td.get("vessel_position")[:, :1], nxt.get("vessel_position")), 1).double()
-    heading = torch.cat((td.get("heading")[:, :1], nxt.get("heading")), 1)[..., 0]
-    position = torch.cat((td.get("position")[:, :1], nxt.get("position")), 1).double()
     count, encounters = collections.Counter(), 0
-    for i, s in enumerate(maps):
-        last, nv = int(ep["last"][i]), len(s.vessels)
-        if not nv:
+    for i, position, h, vessels, radius in first_episode_tracks(td, ep, maps):
+        if not radius.numel():
             continue
-        h = heading[i, : last + 2]
-        for e in episode_encounters(position[i, : last + 2], h, vessels[i, : last + 2, :nv],
-                                    torch.tensor([x.radius for x in s.vessels]), dt=env.limits.dt, rules=rules):
+        for e in episode_encounters(position, h, vessels, radius, dt=env.limits.dt, rules=rules):
             encounters += 1
             b, c, j = e["begin_step"], e["pass_step"], e["vessel"]
             turn = wrap_degrees(torch.rad2deg(h[b : c + 1] - h[b]))  # + port

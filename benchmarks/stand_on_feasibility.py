@@ -43,6 +43,7 @@ from usv_torchrl.controllers.traffic import traffic_policy  # noqa: E402
 from usv_torchrl.envs.first_episode import suite_rollout  # noqa: E402
 from usv_torchrl.envs.vessels import closest_approach  # noqa: E402
 from usv_torchrl.evaluation.encounters import EncounterRules, episode_encounters  # noqa: E402
+from usv_torchrl.evaluation.suite import first_episode_tracks  # noqa: E402
 from usv_torchrl.scenario.free_water import obstacle_geometries  # noqa: E402
 
 STAND_ON = ("crossing_stand_on", "overtaken")
@@ -86,18 +87,12 @@ def main() -> None:
     for name in args.policies:
         env = baseline_env(name, config, maps)
         td, ep = suite_rollout(traffic_policy(name, env), env)
-        nxt = td.get("next")
-        vessels = torch.cat((td.get("vessel_position")[:, :1], nxt.get("vessel_position")), 1).double()
-        heading = torch.cat((td.get("heading")[:, :1], nxt.get("heading")), 1)[..., 0]
-        position = torch.cat((td.get("position")[:, :1], nxt.get("position")), 1).double()
         count = collections.Counter()
-        for i, s in enumerate(maps):
-            last, nv = int(ep["last"][i]), len(s.vessels)
-            if not nv:
+        for i, p, heading, q, radius in first_episode_tracks(td, ep, maps):
+            if not radius.numel():
                 continue
-            p, q = position[i, : last + 2], vessels[i, : last + 2, :nv]
-            for e in episode_encounters(p, heading[i, : last + 2], q, torch.tensor([x.radius for x in s.vessels]),
-                                        dt=env.limits.dt, rules=rules):
+            s, p, q = maps[i], p.double(), q.double()
+            for e in episode_encounters(p, heading, q, radius, dt=env.limits.dt, rules=rules):
                 count["encounters"] += 1
                 count["compliant"] += bool(e["compliant"])
                 if e["encounter"] not in STAND_ON:

@@ -50,6 +50,7 @@ __all__ = [
     "make_suite_env",
     "suite_evaluation",
     "suite_rollout",
+    "first_episode_tracks",
     "reference_suite",
     "aggregate_metrics",
     "traffic_aggregate",
@@ -335,19 +336,25 @@ def suite_evaluation(
     return SuiteResult(per_map, aggregate, trajectories)
 
 
-def _add_encounters(per_map: list[dict], td, ep: dict, scenarios: Sequence[Scenario], dt: float) -> None:
-    """Each map's COLREG encounters over its first episode (``TRAFFIC_PER_MAP_KEYS``)."""
+def first_episode_tracks(td, ep: dict, scenarios: Sequence[Scenario]):
+    """Per map ``i`` of a suite rollout (``suite_rollout``'s ``(td, ep)``), the tracks of its first
+    episode, reset state first: ``(i, position [T, 2], heading [T] (rad), vessels [T, V, 2],
+    radius [V])`` with ``V`` the map's vessels (possibly none), as ``episode_encounters`` takes them."""
     nxt = td.get("next")
     vessels = torch.cat((td.get("vessel_position")[:, :1], nxt.get("vessel_position")), 1).cpu()  # [N, T + 1, V, 2]
     heading = torch.cat((td.get("heading")[:, :1], nxt.get("heading")), 1)[..., 0].cpu()  # [N, T + 1]
     position = torch.cat((td.get("position")[:, :1], nxt.get("position")), 1).cpu()
-    hit = nxt.get("vessel_collision")[..., 0].cpu()
     for i, s in enumerate(scenarios):
-        last, v = int(ep["last"][i]), len(s.vessels)
-        found = [] if v == 0 else episode_encounters(
-            position[i, : last + 2], heading[i, : last + 2], vessels[i, : last + 2, :v],
-            torch.tensor([x.radius for x in s.vessels]), dt=dt,
-        )
+        t, v = int(ep["last"][i]) + 2, len(s.vessels)
+        yield i, position[i, :t], heading[i, :t], vessels[i, :t, :v], torch.tensor([x.radius for x in s.vessels])
+
+
+def _add_encounters(per_map: list[dict], td, ep: dict, scenarios: Sequence[Scenario], dt: float) -> None:
+    """Each map's COLREG encounters over its first episode (``TRAFFIC_PER_MAP_KEYS``)."""
+    hit = td.get("next").get("vessel_collision")[..., 0].cpu()
+    for i, position, heading, vessels, radius in first_episode_tracks(td, ep, scenarios):
+        last = int(ep["last"][i])
+        found = [] if radius.numel() == 0 else episode_encounters(position, heading, vessels, radius, dt=dt)
         per_map[i].update(
             vessel_collision=bool(hit[i, last]) and bool(ep["collision"][i]),
             n_encounters=len(found),
