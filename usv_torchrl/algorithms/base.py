@@ -87,9 +87,9 @@ class AlgoConfig:
     buffer_size: int = 200_000
     warmup_frames: int = 2_000  # random-policy frames before the first update
     updates_per_frame: float = 1.0  # gradient updates per collected frame (UTD ratio)
-    # The UTD ratio until every direction's greedy boat arrives alone at an evaluation, and again
-    # whenever one fails (null: updates_per_frame throughout): the updates go where learning is left.
-    unsolved_updates_per_frame: Optional[float] = None
+    # The UTD ratio while one direction's greedy boat arrived alone at the latest evaluation and
+    # another's did not (null: updates_per_frame throughout): more updates while a direction lags.
+    lagging_updates_per_frame: Optional[float] = None
     max_grad_norm: Optional[float] = None
     per: PERConfig = field(default_factory=PERConfig)
 

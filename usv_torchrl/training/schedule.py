@@ -15,6 +15,7 @@ from typing import Any, Iterator
 from omegaconf import DictConfig
 
 from usv_torchrl.algorithms.base import arrived_directions
+from usv_torchrl.errors import ConfigError
 from usv_torchrl.training.map_pool import curriculum_limit
 
 
@@ -72,22 +73,26 @@ class Schedule:
     pool_size: int | None = None  # generated-map runs: the training pool the curriculum widens
     curriculum_start: float = 1.0
     curriculum_ramp: float = 0.5
-    # updates per frame while some direction's greedy boat has not arrived (None: updates_per_frame)
-    unsolved_updates_per_frame: float | None = None
+    # updates per frame while a direction's greedy boat lags another's (None: updates_per_frame)
+    lagging_updates_per_frame: float | None = None
     directions: int = 2
     # checkpointed state
     update_debt: float = 0.0
     next_eval: int = 0
     next_checkpoint: int = 0
-    all_arrived: bool = False  # every direction's greedy boat arrived at the latest evaluation
+    lagging: bool = False  # at the latest evaluation one direction's greedy boat arrived, another's not
 
     @classmethod
     def from_config(cls, cfg: DictConfig, pool_size: int | None = None) -> "Schedule":
+        for key in ("updates_per_frame", "lagging_updates_per_frame"):
+            value = cfg.algo.get(key)
+            if value is not None and not float(value) >= 0:
+                raise ConfigError(f"algo.{key} must be >= 0 (updates per collected frame), got {value!r}")
         return cls(
             episodes=int(cfg.episodes), frame_budget=int(cfg.frames) if cfg.frames else math.inf,
             warmup_frames=int(cfg.algo.warmup_frames), updates_per_frame=float(cfg.algo.updates_per_frame),
-            unsolved_updates_per_frame=(None if cfg.algo.get("unsolved_updates_per_frame") is None
-                                        else float(cfg.algo.unsolved_updates_per_frame)),
+            lagging_updates_per_frame=(None if cfg.algo.get("lagging_updates_per_frame") is None
+                                       else float(cfg.algo.lagging_updates_per_frame)),
             directions=int(cfg.algo.get("collectors", 1)),
             eval_interval=int(cfg.eval.interval_episodes), checkpoint_interval=int(cfg.checkpoint.interval_episodes),
             pool_size=pool_size, curriculum_start=float(cfg.curriculum.start_fraction),
@@ -108,15 +113,17 @@ class Schedule:
 
     @property
     def current_updates_per_frame(self) -> float:
-        """``unsolved_updates_per_frame`` until every direction's greedy boat arrived at the latest
-        evaluation, then ``updates_per_frame``."""
-        if self.unsolved_updates_per_frame is None or self.all_arrived:
+        """``lagging_updates_per_frame`` while a direction lags (see :meth:`hear_evaluation`),
+        otherwise ``updates_per_frame``."""
+        if self.lagging_updates_per_frame is None or not self.lagging:
             return self.updates_per_frame
-        return self.unsolved_updates_per_frame
+        return self.lagging_updates_per_frame
 
     def hear_evaluation(self, metrics: dict[str, Any]) -> None:
-        """Note whether every direction's greedy boat arrived at this evaluation."""
-        self.all_arrived = all(arrived_directions(metrics)[:self.directions])
+        """Note whether a direction lags: one direction's greedy boat arrived at this evaluation
+        and another's did not."""
+        arrived = arrived_directions(metrics)[:self.directions]
+        self.lagging = any(arrived) and not all(arrived)
 
     def due_updates(self, frames: int) -> Iterator[None]:
         """Yield once per gradient update that ``frames`` newly stored frames pay for. An update
@@ -147,13 +154,13 @@ class Schedule:
 
     def state_dict(self) -> dict[str, Any]:
         return {"update_debt": self.update_debt, "next_eval": self.next_eval, "next_checkpoint": self.next_checkpoint,
-                "all_arrived": self.all_arrived}
+                "lagging": self.lagging}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.update_debt = state["update_debt"]
         self.next_eval = state["next_eval"]
         self.next_checkpoint = state["next_checkpoint"]
-        self.all_arrived = bool(state.get("all_arrived", False))
+        self.lagging = bool(state.get("lagging", False))
 
 
 @dataclass
