@@ -14,7 +14,8 @@ The targets (paper_20x20, default command, 10 seeds): the forward boat alone rea
 final evaluation in >= 90% of the seeds, its path <= 1.06 x the shortest (median over seeds), the
 reported plan <= 1.05 x (median); the forward-alone stably-solved episode median <= 300, none later
 than 600 (a seed never stably solved counts as later); no 100-episode training window below 70%
-success after that point, in either direction; last-100 training success >= 0.90 in each direction
+success after that point, in either direction (a direction with fewer than 100 episodes after
+it has no window and counts as missed); last-100 training success >= 0.90 in each direction
 (mean over seeds); <= 120 s of wall-clock per seed (median; 1 torch thread, the machine's other
 jobs included: read it beside ``--jobs``).
 """
@@ -81,11 +82,14 @@ def targets(evals: list[dict]) -> list[tuple[str, list, str, bool]]:
     fpr = _values(evals, "forward_path_ratio")
     pr = _values(evals, "path_ratio")
     solved = _values(evals, "convergence", "forward_solved_episode")
-    worst = [min((x for x in (w_f, w_b) if x is not None), default=None)
-             for w_f, w_b in zip(_values(evals, "convergence", "worst100_success_forward"),
-                                 _values(evals, "convergence", "worst100_success_backward"))]
     l100f = _values(evals, "convergence", "last100_success_forward")
     l100b = _values(evals, "convergence", "last100_success_backward")
+    # A direction that sailed (a backward boat: any backward episode) but has fewer than 100
+    # episodes after the solved point has no window (None): the seed's cell is then "-" and counts
+    # as missed, a run too short to show the row.
+    worst = [None if w_f is None or (w_b is None and b is not None) else min(x for x in (w_f, w_b) if x is not None)
+             for w_f, w_b, b in zip(_values(evals, "convergence", "worst100_success_forward"),
+                                    _values(evals, "convergence", "worst100_success_backward"), l100b)]
     wall = _values(evals, "wall_time")
 
     def med(values):

@@ -105,39 +105,12 @@ def test_update_debt_carries_fractions_and_survives_an_interrupted_update():
     assert s.update_debt == 4.0
 
 
-def test_lagging_updates_per_frame_holds_while_one_greedy_boat_arrives_and_another_does_not():
-    lag = {"forward_outcome": "success", "backward_outcome": "collision"}
-    s = _schedule(updates_per_frame=0.5, lagging_updates_per_frame=1.0)
-    assert sum(1 for _ in s.due_updates(16)) == 8  # before any evaluation nobody lags
-    s.hear_evaluation({"forward_outcome": "timeout", "backward_outcome": "collision"})  # neither arrived
-    assert sum(1 for _ in s.due_updates(16)) == 8
-    s.hear_evaluation(lag)
-    assert sum(1 for _ in s.due_updates(16)) == 16
-    restored = _schedule(updates_per_frame=0.5, lagging_updates_per_frame=1.0)
-    restored.load_state_dict(s.state_dict())  # a resumed run keeps the rate it had
-    assert restored.lagging and sum(1 for _ in restored.due_updates(16)) == 16
-    s.hear_evaluation({"forward_outcome": "collision", "backward_outcome": "success"})  # the other way round
-    assert sum(1 for _ in s.due_updates(16)) == 16
-    s.hear_evaluation({"forward_outcome": "success", "backward_outcome": "success"})
-    assert sum(1 for _ in s.due_updates(16)) == 8
-    # One collector never lags; a generated-map suite's one verdict stands for both directions.
-    one = _schedule(updates_per_frame=0.5, lagging_updates_per_frame=2.0, directions=1)
-    one.hear_evaluation(lag)
-    assert sum(1 for _ in one.due_updates(16)) == 8
-    s.hear_evaluation({"mode": "suite", "success": True, "success_rate": 0.96})
-    assert sum(1 for _ in s.due_updates(16)) == 8
-    plain = _schedule(updates_per_frame=0.5)  # unset: updates_per_frame throughout
-    plain.hear_evaluation(lag)
-    assert sum(1 for _ in plain.due_updates(16)) == 8
-
-
-@pytest.mark.parametrize("key", ["updates_per_frame", "lagging_updates_per_frame"])
-def test_a_negative_update_rate_is_refused_naming_the_field(key):
-    from usv_torchrl.training.factories import load_config
+def test_a_negative_update_rate_is_refused_naming_the_field():
     from usv_torchrl.errors import ConfigError
+    from usv_torchrl.training.factories import load_config
 
-    with pytest.raises(ConfigError, match=rf"^algo\.{key} must be >= 0 .*got -1\.0"):
-        Schedule.from_config(load_config(overrides=[f"algo.{key}=-1.0"]))
+    with pytest.raises(ConfigError, match=r"^algo\.updates_per_frame must be >= 0 .*got -0\.5$"):
+        Schedule.from_config(load_config(overrides=["algo.updates_per_frame=-0.5"]))
 
 
 def test_running_learning_and_due_points():

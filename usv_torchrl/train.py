@@ -99,9 +99,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
                 evaluated = evaluation(algorithm.evaluated_actor).metrics
                 record_evaluation(run.log, logger, evaluated, counters, pool_limit(envs))
                 parts.keep_if_best(evaluated)
-                schedule.hear_evaluation(evaluated)  # e.g. more updates while a direction lags
-                # e.g. less noise where the greedy boat arrives, demonstrations where it lags
-                log_scalars(logger, "train", algorithm.adapt_to_evaluation(evaluated), step=counters.frames)
+                algorithm.adapt_to_evaluation(evaluated)  # e.g. less noise where the greedy boat arrives
             if schedule.checkpoint_due(counters):
                 parts.checkpoint()
             bar.update(counters, rows)

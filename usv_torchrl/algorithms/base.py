@@ -87,9 +87,6 @@ class AlgoConfig:
     buffer_size: int = 200_000
     warmup_frames: int = 2_000  # random-policy frames before the first update
     updates_per_frame: float = 1.0  # gradient updates per collected frame (UTD ratio)
-    # The UTD ratio while one direction's greedy boat arrived alone at the latest evaluation and
-    # another's did not (null: updates_per_frame throughout): more updates while a direction lags.
-    lagging_updates_per_frame: Optional[float] = None
     max_grad_norm: Optional[float] = None
     per: PERConfig = field(default_factory=PERConfig)
 
@@ -208,10 +205,8 @@ class Algorithm(ABC):
         """A scalar for the logs (noise sigma, epsilon)."""
         return float("nan")
 
-    def adapt_to_evaluation(self, metrics: dict[str, Any]) -> dict[str, float]:
-        """Hear a periodic greedy evaluation's metrics (e.g. to scale exploration); returns metrics
-        for the logs (default: nothing done, none)."""
-        return {}
+    def adapt_to_evaluation(self, metrics: dict[str, Any]) -> None:
+        """Hear a periodic greedy evaluation's metrics (e.g. to scale exploration); default: nothing."""
 
     @abstractmethod
     def update(self, progress: float) -> dict[str, float]:
@@ -248,14 +243,6 @@ class Algorithm(ABC):
 
 #: The evaluation metric that says whether collector ``i``'s greedy boat arrived alone (collector order).
 ARRIVED_KEYS = ("forward_outcome", "backward_outcome")
-
-
-def arrived_directions(metrics: dict[str, Any]) -> list[bool]:
-    """Whether each direction's greedy boat arrived alone at the evaluation of ``metrics`` (collector
-    order). A generated-map run's evaluation has no boat per direction: its one greedy verdict, the
-    held-out suite reaching eval.suite_success_target, stands for both."""
-    return [metrics[key] == "success" if key in metrics else metrics.get("success") is True
-            for key in ARRIVED_KEYS]
 
 
 class ActionNoiseMixin:
@@ -310,11 +297,14 @@ class ActionNoiseMixin:
     def exploration_scale(self) -> float:
         return float(self.noise.sigma.reshape(-1)[0])
 
-    def adapt_to_evaluation(self, metrics: dict[str, Any]) -> dict[str, float]:
-        if self.arrived_scale != 1.0:
-            for arrived, noise in zip(arrived_directions(metrics), self.noises):
-                noise.set_gain(self.arrived_scale if arrived else 1.0)
-        return {}
+    def adapt_to_evaluation(self, metrics: dict[str, Any]) -> None:
+        if self.arrived_scale == 1.0:
+            return
+        for key, noise in zip(ARRIVED_KEYS, self.noises):
+            # A generated-map run's evaluation has no boat per direction: its one greedy verdict,
+            # the held-out suite reaching eval.suite_success_target, stands for both.
+            arrived = metrics[key] == "success" if key in metrics else metrics.get("success") is True
+            noise.set_gain(self.arrived_scale if arrived else 1.0)
 
     def noise_state_dict(self) -> dict[str, Any]:
         """The checkpoint entries of the noise: ``noise`` (the first module, where every checkpoint

@@ -22,13 +22,7 @@ from torchrl.data import Bounded
 
 from usv_torchrl.agents import build_ddpg_agent
 from usv_torchrl.agents.residual import PRIOR_KEY, ResidualActor, build_residual_actor
-from usv_torchrl.algorithms.base import (
-    ActionNoiseMixin,
-    ActorCriticAlgoConfig,
-    Algorithm,
-    NoiseConfig,
-    arrived_directions,
-)
+from usv_torchrl.algorithms.base import ActionNoiseMixin, ActorCriticAlgoConfig, Algorithm, NoiseConfig
 from usv_torchrl.algorithms.imitation import EXPERT_KEY, Demonstrator, Imitation, ImitationConfig
 from usv_torchrl.algorithms.loss import (
     bound_copy,
@@ -196,11 +190,6 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
                                           alpha=float(p.alpha), beta=float(p.beta), eps=float(p.eps),
                                           device=device)
         self.updates = 0  # gradient updates so far
-        self._demonstrator: Demonstrator | None = None
-        # demonstrations added for lagging directions (algo.imitation.lagging_demo_frames): how many
-        # sailings and transitions so far (checkpointed: a resumed run seeds its next one the same)
-        self.lagging_top_ups = 0
-        self.lagging_demo_frames = 0
         self.last_penalty: float | None = None  # the update's mean |correction|^2 (residual actor), once computed
         if config.eval_actor not in EVAL_ACTORS:
             raise ConfigError(f"algo.eval_actor: expected one of {list(EVAL_ACTORS)}, got {config.eval_actor!r}")
@@ -245,31 +234,8 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
         return {"demo_frames": float(sum(d.numel() for d in demos))}
 
     def demonstrator(self) -> Demonstrator:
-        """The planner + tracker of the training maps (``algo.imitation``'s margin and lookahead),
-        built (and its maps planned) once."""
-        if self._demonstrator is None:
-            self._demonstrator = Demonstrator(self.config.imitation, self.envs)
-        return self._demonstrator
-
-    def adapt_to_evaluation(self, metrics: dict[str, Any]) -> dict[str, float]:
-        """The noise gating, then ``algo.imitation.lagging_demo_frames`` demonstrator transitions
-        into the buffer for each direction whose greedy boat failed where another's arrived."""
-        out = super().adapt_to_evaluation(metrics)
-        frames = int(self.config.imitation.lagging_demo_frames)
-        arrived = arrived_directions(metrics)[:len(self.envs)]
-        if frames <= 0 or not any(arrived):
-            return out
-        added = 0
-        for i, env in enumerate(self.envs):
-            if not arrived[i]:
-                # Each top-up its own seed: the same maps, other noisy demonstrations.
-                demo = self.demonstrator().sail(env, frames, self.buffer_keys,
-                                                seed=20_000 + 100 * self.lagging_top_ups + i)
-                self.store([demo])
-                self.lagging_top_ups += 1
-                added += demo.numel()
-        self.lagging_demo_frames += added
-        return out | {"lagging_demo_frames": float(self.lagging_demo_frames)}
+        """The planner + tracker of the training maps (``algo.imitation``'s margin and lookahead)."""
+        return Demonstrator(self.config.imitation, self.envs)
 
     def store(self, batches) -> None:
         """The collectors' ``[N, T]`` batches into the buffer, as n-step transitions if ``algo.n_steps > 1``."""
@@ -315,7 +281,6 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
             # what evaluate and export load: the actor the run evaluated, where it is not ``actor``
             **({} if self.config.eval_actor == "online" else {"evaluated_actor": self.evaluated_actor.state_dict()}),
             "updates": self.updates,
-            "lagging_demos": {"top_ups": self.lagging_top_ups, "frames": self.lagging_demo_frames},
             "buffer": self.buffer.state_dict() if with_buffer else None,
         }
 
@@ -328,8 +293,6 @@ class OffPolicyActorCritic(ActionNoiseMixin, Algorithm):
             set_adam_impl(opt, self.config.optimizer_impl)
         self.load_noise_state_dict(state)
         self.updates = int(state.get("updates", 0))
-        lagging = state.get("lagging_demos", {})
-        self.lagging_top_ups, self.lagging_demo_frames = int(lagging.get("top_ups", 0)), int(lagging.get("frames", 0))
         if state.get("buffer") is not None:
             self.buffer.load_state_dict(state["buffer"])
 

@@ -55,10 +55,6 @@ class ImitationConfig:
     # each collector's share of demo_frames, in collector order (origin, goal); null: equal shares
     demo_split: Optional[list[float]] = None
     demo_noise: float = 0.3  # std of the Gaussian noise on the executed demo actions (labels stay clean)
-    # At each periodic evaluation where one direction's greedy boat arrived alone and another's did
-    # not, this many more demonstrator transitions of each lagging direction into the buffer (not
-    # in `frames`); 0: none. The demonstrations where the learner is behind, not where it is ahead.
-    lagging_demo_frames: int = 0
     pretrain_updates: int = 0  # updates on the demonstrations (BC + critic TD) before training
     bc_weight: float = 1.0
     rl_weight: float = 1.0  # 0: pure behaviour cloning (DAgger)
@@ -130,20 +126,17 @@ class Demonstrator:
         rollout per env, as a collector yields it (so the buffer stores them as it stores collected ones)."""
         if len(envs) != len(self.shares):
             raise ValueError(f"{len(envs)} envs for the {len(self.shares)} collectors this demonstrator was built for")
-        return [self.sail(env, max(1, int(int(frames) * share)), keys, seed=10_000 + i)
-                for i, (env, share) in enumerate(zip(envs, self.shares))]
-
-    @torch.no_grad()
-    def sail(self, env: USVEnv, frames: int, keys, seed: int) -> TensorDict:
-        """About ``frames`` demonstrator transitions in ``env``'s direction and maps: one ``[N, T]``
-        rollout of a separate env seeded ``seed`` (the collectors' envs and their carried
-        observations stay as they are)."""
-        demo_env = USVEnv(env.scenarios, batch_size=env.batch_size, device=env.device, **env.options())
-        demo_env.set_seed(int(seed))
-        steps = max(1, int(frames) // env.batch_size[0])
-        policy = TensorDictSequential(self.labeller(demo_env), NoisyExpert(float(self.cfg.demo_noise)))
-        td = demo_env.rollout(steps, policy, break_when_any_done=False)
-        return td.select(*keys, strict=False)
+        out = []
+        for i, env in enumerate(envs):
+            per_env = max(1, int(int(frames) * self.shares[i]))
+            # A separate env instance: the collectors' envs (and their carried observations) stay as they are.
+            demo_env = USVEnv(env.scenarios, batch_size=env.batch_size, device=env.device, **env.options())
+            demo_env.set_seed(10_000 + i)
+            steps = max(1, per_env // env.batch_size[0])
+            policy = TensorDictSequential(self.labeller(demo_env), NoisyExpert(float(self.cfg.demo_noise)))
+            td = demo_env.rollout(steps, policy, break_when_any_done=False)
+            out.append(td.select(*keys, strict=False))
+        return out
 
 
 class Imitation:

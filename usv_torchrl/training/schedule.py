@@ -14,7 +14,6 @@ from typing import Any, Iterator
 
 from omegaconf import DictConfig
 
-from usv_torchrl.algorithms.base import arrived_directions
 from usv_torchrl.errors import ConfigError
 from usv_torchrl.training.map_pool import curriculum_limit
 
@@ -73,27 +72,19 @@ class Schedule:
     pool_size: int | None = None  # generated-map runs: the training pool the curriculum widens
     curriculum_start: float = 1.0
     curriculum_ramp: float = 0.5
-    # updates per frame while a direction's greedy boat lags another's (None: updates_per_frame)
-    lagging_updates_per_frame: float | None = None
-    directions: int = 2
     # checkpointed state
     update_debt: float = 0.0
     next_eval: int = 0
     next_checkpoint: int = 0
-    lagging: bool = False  # at the latest evaluation one direction's greedy boat arrived, another's not
 
     @classmethod
     def from_config(cls, cfg: DictConfig, pool_size: int | None = None) -> "Schedule":
-        for key in ("updates_per_frame", "lagging_updates_per_frame"):
-            value = cfg.algo.get(key)
-            if value is not None and not float(value) >= 0:
-                raise ConfigError(f"algo.{key} must be >= 0 (updates per collected frame), got {value!r}")
+        if not float(cfg.algo.updates_per_frame) >= 0:  # a negative rate would silently never update
+            raise ConfigError(f"algo.updates_per_frame must be >= 0 (gradient updates per collected frame), "
+                              f"got {cfg.algo.updates_per_frame!r}")
         return cls(
             episodes=int(cfg.episodes), frame_budget=int(cfg.frames) if cfg.frames else math.inf,
             warmup_frames=int(cfg.algo.warmup_frames), updates_per_frame=float(cfg.algo.updates_per_frame),
-            lagging_updates_per_frame=(None if cfg.algo.get("lagging_updates_per_frame") is None
-                                       else float(cfg.algo.lagging_updates_per_frame)),
-            directions=int(cfg.algo.get("collectors", 1)),
             eval_interval=int(cfg.eval.interval_episodes), checkpoint_interval=int(cfg.checkpoint.interval_episodes),
             pool_size=pool_size, curriculum_start=float(cfg.curriculum.start_fraction),
             curriculum_ramp=float(cfg.curriculum.ramp),
@@ -111,24 +102,10 @@ class Schedule:
         """The fraction of the episode budget done (what annealed hyperparameters follow)."""
         return c.train_episodes / max(self.episodes, 1)
 
-    @property
-    def current_updates_per_frame(self) -> float:
-        """``lagging_updates_per_frame`` while a direction lags (see :meth:`hear_evaluation`),
-        otherwise ``updates_per_frame``."""
-        if self.lagging_updates_per_frame is None or not self.lagging:
-            return self.updates_per_frame
-        return self.lagging_updates_per_frame
-
-    def hear_evaluation(self, metrics: dict[str, Any]) -> None:
-        """Note whether a direction lags: one direction's greedy boat arrived at this evaluation
-        and another's did not."""
-        arrived = arrived_directions(metrics)[:self.directions]
-        self.lagging = any(arrived) and not all(arrived)
-
     def due_updates(self, frames: int) -> Iterator[None]:
         """Yield once per gradient update that ``frames`` newly stored frames pay for. An update
         is paid only after its body ran, so an interrupted update leaves the debt it found."""
-        self.update_debt += self.current_updates_per_frame * frames
+        self.update_debt += self.updates_per_frame * frames
         while self.update_debt >= 1.0:
             yield
             self.update_debt -= 1.0
@@ -153,14 +130,12 @@ class Schedule:
         return curriculum_limit(self.pool_size, run_progress, self.curriculum_start, self.curriculum_ramp)
 
     def state_dict(self) -> dict[str, Any]:
-        return {"update_debt": self.update_debt, "next_eval": self.next_eval, "next_checkpoint": self.next_checkpoint,
-                "lagging": self.lagging}
+        return {"update_debt": self.update_debt, "next_eval": self.next_eval, "next_checkpoint": self.next_checkpoint}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.update_debt = state["update_debt"]
         self.next_eval = state["next_eval"]
         self.next_checkpoint = state["next_checkpoint"]
-        self.lagging = bool(state.get("lagging", False))
 
 
 @dataclass
