@@ -75,6 +75,16 @@ def _summary(values: list, how: str) -> str:
     return f"mean {statistics.mean(v):.3f}{ci}"
 
 
+def _worst_window(forward, backward, sailed_backward: bool):
+    """A seed's worst 100-episode window after the solved point, both directions. A direction that
+    sailed but has fewer than 100 episodes after that point has no window: ``None`` (the cell "-",
+    counted as missed: a run too short to show the row). A run without a backward boat (one
+    collector) has the forward window only."""
+    if forward is None or (backward is None and sailed_backward):
+        return None
+    return forward if backward is None else min(forward, backward)
+
+
 def targets(evals: list[dict]) -> list[tuple[str, list, str, bool]]:
     """``(target, per-seed values, summary, met)`` for each target of the learner issue."""
     n = len(evals)
@@ -84,10 +94,7 @@ def targets(evals: list[dict]) -> list[tuple[str, list, str, bool]]:
     solved = _values(evals, "convergence", "forward_solved_episode")
     l100f = _values(evals, "convergence", "last100_success_forward")
     l100b = _values(evals, "convergence", "last100_success_backward")
-    # A direction that sailed (a backward boat: any backward episode) but has fewer than 100
-    # episodes after the solved point has no window (None): the seed's cell is then "-" and counts
-    # as missed, a run too short to show the row.
-    worst = [None if w_f is None or (w_b is None and b is not None) else min(x for x in (w_f, w_b) if x is not None)
+    worst = [_worst_window(w_f, w_b, sailed_backward=b is not None)
              for w_f, w_b, b in zip(_values(evals, "convergence", "worst100_success_forward"),
                                     _values(evals, "convergence", "worst100_success_backward"), l100b)]
     wall = _values(evals, "wall_time")
