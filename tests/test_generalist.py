@@ -177,6 +177,9 @@ def test_imitation_fills_the_buffer_with_labelled_demonstrations_and_learns_from
     batch = next(iter(make_collectors(cfg, [algo.collector_policy(i) for i in range(2)], scenario, envs=envs)[0]))
     assert "expert_action" in batch.keys()
     assert "bc_error" in algo.update(0.0)
+    # algo.imitation.bc_decay_updates: the weight the update used, falling to 0 (the run's first update above)
+    algo.imitation.cfg.bc_decay_updates = 3
+    assert [algo.update(0.0)["bc_weight"] for _ in range(3)] == [pytest.approx(2 / 3), pytest.approx(1 / 3), 0.0]
 
     bad = load_config(overrides=["algo.imitation.enabled=true", "algo.warmup_frames=64"])
     with pytest.raises(ValueError, match="warmup_frames=0"):

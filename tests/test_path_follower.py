@@ -139,6 +139,30 @@ def test_pure_behaviour_cloning_loss_is_the_squared_action_error():
     assert loss.item() == pytest.approx(2.0 * pred.pow(2).sum(-1).mean().item(), rel=1e-6)
 
 
+def test_cloning_weight_falls_linearly_to_zero_over_bc_decay_updates():
+    from omegaconf import OmegaConf
+    from torchrl.data import Bounded
+
+    from usv_torchrl.agents import build_ddpg_agent
+    from usv_torchrl.errors import ConfigError
+
+    env = USVEnv(OPEN, batch_size=[2], k_nearest=1)
+    actor, _ = build_ddpg_agent(env.observation_dim, Bounded(-1.0, 1.0, shape=(2,)), actor_hidden=(8,),
+                                critic_hidden=(8,))
+    constant = Imitation(OmegaConf.structured(ImitationConfig(bc_weight=2.0)), [env], actor)
+    assert [constant.bc_weight(u) for u in (1, 10, 10_000)] == [2.0, 2.0, 2.0]
+    decaying = Imitation(OmegaConf.structured(ImitationConfig(bc_weight=2.0, bc_decay_updates=4)), [env], actor)
+    # updates 1..5: 2 * (1 - 0/4), 2 * (1 - 1/4), ... 0, and 0 from then on
+    assert [decaying.bc_weight(u) for u in (1, 2, 3, 4, 5, 6, 100)] == [2.0, 1.5, 1.0, 0.5, 0.0, 0.0, 0.0]
+    obs = torch.randn(4, env.observation_dim)
+    batch = TensorDict({"observation": obs, EXPERT_KEY: torch.zeros(4, 2)}, [4])
+    assert decaying.actor_loss(TensorDict({}, []), batch, rl_weight=0.0, bc_weight=0.0).item() == 0.0
+    for bad in (0, -3):
+        with pytest.raises(ConfigError, match=rf"algo.imitation.bc_decay_updates must be a number of updates "
+                                              rf"> 0 or null, got {bad}"):
+            Imitation(OmegaConf.structured(ImitationConfig(bc_decay_updates=bad)), [env], actor)
+
+
 def test_evaluate_runs_it_as_a_builtin_planner():
     from usv_torchrl.evaluate import evaluate_suite
 

@@ -365,10 +365,13 @@ class DDPGAlgorithm(OffPolicyActorCritic):
 
     def update(self, progress: float) -> dict[str, float]:
         sample = self.replay_sample(progress)
-        actor_loss_fn = None if self.imitation is None else self.imitation.actor_loss
-        if actor_loss_fn is None and self.residual_penalty > 0:
-            actor_loss_fn = self._residual_actor_loss
         self.updates += 1
+        actor_loss_fn = None
+        if self.imitation is not None:
+            bc_weight = self.imitation.bc_weight(self.updates)
+            actor_loss_fn = lambda td, b: self.imitation.actor_loss(td, b, bc_weight=bc_weight)  # noqa: E731
+        elif self.residual_penalty > 0:
+            actor_loss_fn = self._residual_actor_loss
         self.last_penalty = None
         metrics = update_step(self.loss, self.actor_opt, self.critic_opt, self.target_updater, sample,
                               self.buffer, self.config.max_grad_norm, actor_loss_fn=actor_loss_fn,
@@ -376,6 +379,7 @@ class DDPGAlgorithm(OffPolicyActorCritic):
                               forward=self.loss_forward)
         if self.imitation is not None:
             metrics["bc_error"] = self.imitation.last_bc
+            metrics["bc_weight"] = bc_weight
         metrics.update(self.residual_metrics(sample))
         return metrics
 

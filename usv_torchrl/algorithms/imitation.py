@@ -57,6 +57,9 @@ class ImitationConfig:
     demo_noise: float = 0.3  # std of the Gaussian noise on the executed demo actions (labels stay clean)
     pretrain_updates: int = 0  # updates on the demonstrations (BC + critic TD) before training
     bc_weight: float = 1.0
+    # the cloning weight falls linearly from bc_weight to 0 over this many gradient updates, after
+    # which the actor learns from the critic alone (null: bc_weight throughout)
+    bc_decay_updates: Optional[int] = None
     rl_weight: float = 1.0  # 0: pure behaviour cloning (DAgger)
     margin: float = 0.4  # obstacles grown by this for the demonstrator's plans (m)
     lookahead: float = 1.5  # pure-pursuit lookahead (m)
@@ -148,6 +151,9 @@ class Imitation:
         self.actor = actor
         if float(imitation_cfg.bc_weight) < 0 or float(imitation_cfg.rl_weight) < 0:
             raise ConfigError("algo.imitation.bc_weight and rl_weight must be >= 0")
+        decay = imitation_cfg.bc_decay_updates
+        if decay is not None and not int(decay) > 0:
+            raise ConfigError(f"algo.imitation.bc_decay_updates must be a number of updates > 0 or null, got {decay!r}")
         self.demonstrator = demonstrator or Demonstrator(imitation_cfg, envs)
         self.labellers = [self.demonstrator.labeller(env) for env in envs]
 
@@ -155,13 +161,21 @@ class Imitation:
         """Collector ``i``'s policy: label the state with the expert's action, then act with ``policy``."""
         return TensorDictSequential(self.labellers[i], policy)
 
+    def bc_weight(self, updates: int) -> float:
+        """The cloning weight at update number ``updates`` (1 for the first): ``bc_weight``, or with
+        ``bc_decay_updates`` D ``bc_weight * max(0, 1 - (updates - 1) / D)``."""
+        decay = self.cfg.bc_decay_updates
+        if decay is None:
+            return float(self.cfg.bc_weight)
+        return float(self.cfg.bc_weight) * max(0.0, 1.0 - (int(updates) - 1) / int(decay))
+
     def actor_loss(self, loss_td: TensorDictBase, batch: TensorDictBase,
-                   rl_weight: float | None = None) -> torch.Tensor:
+                   rl_weight: float | None = None, bc_weight: float | None = None) -> torch.Tensor:
         """``rl_weight * loss_actor / mean|Q| + bc_weight * mean |pi(s) - a_expert|^2``."""
         rl = float(self.cfg.rl_weight) if rl_weight is None else float(rl_weight)
         pred = self.actor(batch.select("observation").clone(False)).get("action")
         bc = (pred - batch.get(EXPERT_KEY)).pow(2).sum(-1).mean()
-        total = float(self.cfg.bc_weight) * bc
+        total = (float(self.cfg.bc_weight) if bc_weight is None else float(bc_weight)) * bc
         if rl > 0:
             q_scale = loss_td["pred_value"].detach().abs().mean().clamp_min(1e-3)
             total = total + rl * loss_td["loss_actor"] / q_scale
