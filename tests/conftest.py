@@ -4,7 +4,8 @@
   a loaded 2-core machine every parallel region (torch.max/min with a dim, even on 10 elements)
   can wait a scheduler time slice (~8 ms) for the other thread.
 * ``TINY_RUN``: the overrides that make a training run take seconds (4 boats per collector,
-  30-step episodes, 32-unit networks, 32 demonstration frames); a test adds its own run length,
+  30-step episodes, 32-unit networks, 32 demonstration frames, a random warm-up and so no
+  cloning term); a test adds its own run length,
   evaluation interval and logger. Import it with ``from conftest import TINY_RUN``;
   ``TINY_RUN_NO_DEMOS`` is the same for the families without ``algo.imitation`` (DQN, CPER-MADDPG).
 * ``scenario_error(d, source, **kw)``: the message of the ``ScenarioError`` that
@@ -22,6 +23,9 @@ TINY_RUN = (
     "env.num_envs=4", "env.steps_per_batch=4", "env.max_steps=30", "algo.warmup_frames=64", "algo.batch_size=32",
     "algo.actor_hidden=[32,32]", "algo.critic_hidden=[32,32]", "progress=false", "threads=1",
     "algo.imitation.demo_frames=32",  # the DDPG family's demonstrations (4000 by default)
+    # the random warm-up above needs the labels and the cloning term off (improved DDPG's default
+    # has them on: the tests of it set algo.warmup_frames=0)
+    "algo.imitation.enabled=false",
 )
 #: ``TINY_RUN`` for the families without demonstrations (``algo=dqn``, ``algo=cper_maddpg``).
 TINY_RUN_NO_DEMOS = tuple(o for o in TINY_RUN if not o.startswith("algo.imitation."))

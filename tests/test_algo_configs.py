@@ -33,6 +33,9 @@ def test_improved_ddpg_is_the_default_and_the_paper_variant_is_one_override_away
     # frames, 4,000 demonstration transitions first, sigma^2 = 0.25 * 100 / (100 + t)
     assert cfg.frames == 16_000 and cfg.algo.updates_per_frame == 0.5 and cfg.algo.warmup_frames == 0
     assert cfg.algo.imitation.demo_frames == 4000 and cfg.algo.noise.decay_steps == 100.0
+    # the planner's labels and a cloning term that falls to 0 over the first 4000 updates
+    assert cfg.algo.imitation.enabled and cfg.algo.imitation.bc_decay_updates == 4000
+    assert cfg.algo.imitation.bc_weight == 1.0 and cfg.algo.imitation.rl_weight == 1.0
 
 
 def test_ddpg_baseline_removes_every_improvement():

@@ -148,8 +148,23 @@ def test_generalist_preset_composes(preset, name):
     assert cfg.env.k_nearest == 8 and cfg.frames is not None
     assert cfg.scenario.generator.n_obstacles == [20, 40]
     assert cfg.algo.residual.enabled and cfg.algo.warmup_frames == 0
+    assert not cfg.algo.imitation.enabled  # the critic trains the correction: no cloning term
     paper = load_config()
-    assert not paper.algo.residual.enabled and not paper.algo.imitation.enabled  # improved_ddpg unchanged
+    assert not paper.algo.residual.enabled  # improved_ddpg unchanged
+
+
+def test_the_default_cloning_weight_falls_to_zero_in_a_run_and_is_logged(tmp_path):
+    # improved DDPG's default (labels, cloning weight 1 -> 0 over bc_decay_updates), with the tiny
+    # run's sizes: 2 collectors x 4 boats x 4 steps = 32 frames a batch, 16 updates a batch
+    cfg = load_config(overrides=[*(o for o in TINY if not o.startswith("algo.imitation.enabled")),
+                                 "algo.warmup_frames=0", "algo.imitation.bc_decay_updates=20", "logger=csv",
+                                 "frames=128", "eval.interval_episodes=1000", f"run_dir={tmp_path}"])
+    assert cfg.algo.imitation.enabled
+    train(cfg)
+    rows = [line.split(",") for line in
+            (tmp_path / "logs" / "scalars" / "train" / "bc_weight.csv").read_text().splitlines()]
+    # one row per batch, the weight of its last update: update 16 -> 1 - 15/20, then 0 from update 21 on
+    assert [float(w) for _, w in rows] == [pytest.approx(0.25), 0.0, 0.0, 0.0]
 
 
 def test_imitation_fills_the_buffer_with_labelled_demonstrations_and_learns_from_them(tmp_path):
@@ -243,11 +258,16 @@ def test_the_ddpg_family_starts_from_demonstrations_and_td3_takes_them_too():
     from usv_torchrl.algorithms import make_algorithm
     from usv_torchrl.training.factories import make_environment
 
-    default, original, generalist = (load_config(overrides=o) for o in ([], ["algo=ddpg"], ["algo=generalist"]))
+    default, original, generalist, td3 = (load_config(overrides=o) for o in
+                                          ([], ["algo=ddpg"], ["algo=generalist"], ["algo=td3"]))
     assert (default.algo.warmup_frames, default.algo.imitation.demo_frames) == (0, 4000)
-    assert not default.algo.imitation.enabled  # demonstrations alone: no labels, no cloning term
+    # labels and a cloning term that falls to 0 over the first 4000 updates (of 8064)
+    assert default.algo.imitation.enabled and default.algo.imitation.bc_decay_updates == 4000
     assert (original.algo.warmup_frames, original.algo.imitation.demo_frames) == (2000, 0)  # the paper's baseline
+    assert not original.algo.imitation.enabled
     assert generalist.algo.imitation.demo_frames == 0  # the residual actor starts from its controller
+    assert not generalist.algo.imitation.enabled and not td3.algo.imitation.enabled
+    assert td3.algo.imitation.demo_frames == 4000  # TD3 takes the demonstrations alone
     for family in ("ddpg", "td3"):
         cfg = load_config(overrides=[*TINY, f"algo.family={family}", "algo.imitation.demo_frames=64",
                                      "algo.warmup_frames=0"])
@@ -263,6 +283,12 @@ def test_the_ddpg_family_starts_from_demonstrations_and_td3_takes_them_too():
     with pytest.raises(ConfigError, match=r"algo.imitation.enabled .* is DDPG's"):
         cfg = load_config(overrides=[*TINY, "algo=td3", "algo.imitation.enabled=true", "algo.warmup_frames=0"])
         make_algorithm(cfg, [make_environment(cfg, load_scenario(cfg), direction="forward")])
+    # the family switched on improved DDPG's default (labels on) says what to turn off
+    cfg = load_config(overrides=[*(o for o in TINY if not o.startswith("algo.imitation.enabled")),
+                                 "algo.family=td3", "algo.warmup_frames=0"])
+    with pytest.raises(ConfigError, match=r"with algo.family=td3 set algo.imitation.enabled=false, as algo=td3 does$"):
+        make_algorithm(cfg, [make_environment(cfg, load_scenario(cfg), direction="forward")])
+
 
 def _tiny_preset_config(run, preset: str, *overrides: str):
     """``+experiment=preset`` on a 4-map pool with 2 held-out maps, for 600 frames of the tiny run."""

@@ -20,6 +20,7 @@ algo:
   eval_actor: online  # its greedy evaluations sail the online actor
   imitation:
     demo_frames: 0
+    enabled: false  # no labels, no cloning term
   noise:
     schedule: constant
     scale: 0.2

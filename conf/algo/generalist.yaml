@@ -18,6 +18,7 @@ buffer_size: 500000
 warmup_frames: 0  # the controller is a sensible policy from the first step
 imitation:
   demo_frames: 0  # the residual actor starts from the controller instead
+  enabled: false  # no labels, no cloning term: the critic trains the correction
 updates_per_frame: 0.5
 actor_start_updates: 2500  # the critic learns the controller's value first
 # TD(0) and a plain critic, as the shipped model was trained (models/generalist.pt)

@@ -8,3 +8,5 @@ defaults:
 name: td3
 label: TD3
 family: td3
+imitation:
+  enabled: false  # TD3 takes the demonstrations alone (labels and the cloning term are DDPG's)

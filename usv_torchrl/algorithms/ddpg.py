@@ -109,13 +109,20 @@ class DDPGAlgoConfig(ActorCriticAlgoConfig):
 
     # The buffer starts with 4000 transitions of the planner + tracker (about 130 episodes, not
     # counted in ``frames``) instead of 2000 random frames: with random warm-up the learner often
-    # never found the goal on dense maps (RESULTS.md "A learner that drives"). Learning stays
-    # DDPG's: the demonstrations are transitions like any other, the actor learns from the critic.
+    # never found the goal on dense maps (RESULTS.md "A learner that drives"). The planner also
+    # labels the states the boats visit, and the actor loss adds a cloning term whose weight falls
+    # from 1 to 0 over the first 4000 of the run's 8064 updates: the backward boat no longer lags
+    # the forward one after an early solved point (the worst-window row held on 50 of 50 seeds
+    # against 40 of 50 with the demonstrations alone), and the actor learns from the critic alone
+    # for the second half of the run, so the final policy is DDPG's (kept at full weight, the actor
+    # becomes the planner's copy: the same paths with rl_weight=0; RESULTS.md "A learner that drives").
     warmup_frames: int = 0
-    imitation: ImitationConfig = field(default_factory=lambda: ImitationConfig(demo_frames=4000))
+    imitation: ImitationConfig = field(
+        default_factory=lambda: ImitationConfig(enabled=True, demo_frames=4000, bc_decay_updates=4000))
 
     ADDED_LATER: ClassVar[dict[str, Any]] = {"n_steps": 1, "critic_layer_norm": False, "eval_actor": "online",
-                                             "noise": {"arrived_scale": 1.0}}
+                                             "noise": {"arrived_scale": 1.0},
+                                             "imitation": {"bc_decay_updates": None}}
     td3: TD3Config = field(default_factory=TD3Config)
     residual: ResidualConfig = field(default_factory=ResidualConfig)
     # Cost of one gradient update (issue 12, BENCHMARKS.md); the defaults give bitwise TorchRL's own results.
@@ -332,8 +339,8 @@ class DDPGAlgorithm(OffPolicyActorCritic):
         if config.imitation.enabled:
             if int(config.warmup_frames) > 0:
                 # Random warm-up actions bypass the policy, so those frames would carry no label.
-                raise ConfigError("algo.imitation.enabled needs algo.warmup_frames=0 "
-                                 "(the demonstrations replace the warm-up)")
+                raise ConfigError("algo.imitation.enabled needs algo.warmup_frames=0 (the demonstrations "
+                                  "replace the warm-up); a random warm-up needs algo.imitation.enabled=false")
             self.imitation = Imitation(config.imitation, self.envs, self.actor)
             self.buffer_keys = (*self.buffer_keys, EXPERT_KEY)
 

@@ -12,10 +12,14 @@ knows the whole training map. It is used three ways:
 2. labels (``algo.imitation.enabled``): every state the collectors visit during training gets the
    demonstrator's action under ``"expert_action"`` (DAgger: the learner's own states, the expert's answers);
 3. the actor loss: ``rl_weight * (-Q(s, pi(s)) / mean|Q|) + bc_weight * |pi(s) - a_expert|^2``
-   (the normalised form of TD3+BC, Fujimoto & Gu 2021), on every sampled batch.
+   (the normalised form of TD3+BC, Fujimoto & Gu 2021), on every sampled batch; with
+   ``bc_decay_updates`` the cloning weight falls linearly to 0 over that many updates, after which
+   the actor learns from the critic alone (the demonstrator as a teacher early in the run, as in
+   Nair et al. 2018, not as the final policy).
 
-The critic learns from the rewards as in plain DDPG. At test time the actor runs alone, on
-its observation only: nothing of the demonstrator or of the map is left.
+Improved DDPG's default uses all three, the cloning weight falling to 0 over the first 4000 of its
+8064 updates (``DDPGAlgoConfig``). The critic learns from the rewards as in plain DDPG. At test time
+the actor runs alone, on its observation only: nothing of the demonstrator or of the map is left.
 """
 
 from __future__ import annotations
@@ -43,11 +47,13 @@ DEMONSTRATORS = ("path_follower", "vo_rollout")
 class ImitationConfig:
     """``algo.imitation`` of the DDPG family. ``demo_frames`` alone: the planner + tracker of
     ``usv_torchrl.controllers.path_follower`` sails that many transitions into the buffer before
-    training (the improved DDPG default: 4000, in place of the random warm-up). ``enabled`` adds
-    the rest (DDPG only): it labels every state the boats visit with its action (DAgger-style
-    labels), and the actor loss adds a behaviour-cloning term (TD3+BC-style:
-    ``rl_weight * (-Q / mean|Q|) + bc_weight * |pi(s) - a_expert|^2``). Training maps only: the
-    actor itself sees nothing but its observation, so it plans alone on maps it never saw.
+    training (the improved DDPG default: 4000, in place of the random warm-up; TD3 takes these
+    alone). ``enabled`` adds the rest (DDPG only; on in improved DDPG's default): it labels every
+    state the boats visit with its action (DAgger-style labels), and the actor loss adds a
+    behaviour-cloning term (TD3+BC-style: ``rl_weight * (-Q / mean|Q|) + bc_weight * |pi(s) -
+    a_expert|^2``), whose weight ``bc_decay_updates`` lets fall to 0 (the default: over 4000
+    updates). Training maps only: the actor itself sees nothing but its observation, so it plans
+    alone on maps it never saw.
     """
 
     enabled: bool = False

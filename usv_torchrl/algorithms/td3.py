@@ -72,7 +72,8 @@ class TD3Algorithm(OffPolicyActorCritic):
         self.loss_forward = build_loss_forward(self.loss, config.compile)
         if config.imitation.enabled:
             raise ConfigError("algo.imitation.enabled (labels and the behaviour-cloning term) is DDPG's "
-                              "(algo.family=ddpg); TD3 takes the demonstrations alone (algo.imitation.demo_frames)")
+                              "(algo.family=ddpg); TD3 takes the demonstrations alone (algo.imitation.demo_frames): "
+                              "with algo.family=td3 set algo.imitation.enabled=false, as algo=td3 does")
         self.policy_delay = int(td3.policy_delay)
         if self.policy_delay < 1:
             raise ConfigError(f"algo.td3.policy_delay must be >= 1, got {self.policy_delay}")
