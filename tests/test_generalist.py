@@ -171,7 +171,7 @@ def test_imitation_fills_the_buffer_with_labelled_demonstrations_and_learns_from
     cfg = load_config(overrides=[
         "algo.imitation.enabled=true", "algo.imitation.demo_frames=128", "algo.imitation.pretrain_updates=3",
         "episodes=4", "eval.interval_episodes=100", f"run_dir={tmp_path}", *TINY, "algo.warmup_frames=0",
-        "algo.imitation.demo_frames=128",
+        "algo.imitation.demo_frames=128", "algo.imitation.enabled=true",
     ])
     from usv_torchrl.algorithms import make_algorithm
     from usv_torchrl.training.factories import make_environment
