@@ -104,7 +104,7 @@ step "usv-scenario check on the installed presets"
 
 step "python -m usv_torchrl.train (tiny)"
 "$P" -m usv_torchrl.train episodes=4 env.num_envs=4 env.steps_per_batch=4 env.max_steps=30 \
-    algo.warmup_frames=64 algo.batch_size=32 "algo.actor_hidden=[32,32]" "algo.critic_hidden=[32,32]" \
+    algo.imitation.demo_frames=64 algo.batch_size=32 "algo.actor_hidden=[32,32]" "algo.critic_hidden=[32,32]" \
     progress=false threads=1 logger=csv run_dir="$WORK/run" hydra.run.dir="$WORK/hydra_train" \
     > "$WORK/train.out"
 "$P" - "$WORK/train.out" "$WORK/run" <<'EOF'
