@@ -112,7 +112,7 @@ class DDPGAlgoConfig(ActorCriticAlgoConfig):
     # never found the goal on dense maps (RESULTS.md "A learner that drives"). The planner also
     # labels the states the boats visit, and the actor loss adds a cloning term whose weight falls
     # from 1 to 0 over the first 4000 of the run's 8064 updates: the backward boat no longer lags
-    # the forward one after an early solved point (the worst-window row held on 50 of 50 seeds
+    # the forward one after an early solved point (the worst-window row held on 49 of 50 seeds
     # against 40 of 50 with the demonstrations alone), and the actor learns from the critic alone
     # for the second half of the run, so the final policy is DDPG's (kept at full weight, the actor
     # becomes the planner's copy: the same paths with rl_weight=0; RESULTS.md "A learner that drives").
