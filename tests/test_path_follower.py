@@ -163,6 +163,37 @@ def test_cloning_weight_falls_linearly_to_zero_over_bc_decay_updates():
             Imitation(OmegaConf.structured(ImitationConfig(bc_decay_updates=bad)), [env], actor)
 
 
+def test_q_filter_clones_only_where_the_critic_prefers_the_expert():
+    from omegaconf import OmegaConf
+    from tensordict.nn import TensorDictModule
+    from torchrl.data import Bounded
+
+    from usv_torchrl.agents import build_ddpg_agent
+
+    class MinusSteer(torch.nn.Module):  # Q(s, a) = -a_0: a smaller first action component is better
+        def forward(self, observation, action):
+            return -action[..., :1]
+
+    critic = TensorDictModule(MinusSteer(), in_keys=["observation", "action"], out_keys=["state_action_value"])
+    env = USVEnv(OPEN, batch_size=[2], k_nearest=1)
+    actor, _ = build_ddpg_agent(env.observation_dim, Bounded(-1.0, 1.0, shape=(2,)), actor_hidden=(8,),
+                                critic_hidden=(8,))
+    cfg = OmegaConf.structured(ImitationConfig(bc_weight=2.0, rl_weight=0.0, q_filter=True))
+    im = Imitation(cfg, [env], actor, critic)
+    obs = torch.randn(4, env.observation_dim)
+    pred = actor(TensorDict({"observation": obs}, [4]))["action"].detach()
+    # the expert's first component is 0.5 below the actor's on samples 0-1 (Q higher: cloned),
+    # 0.5 above on samples 2-3 (Q lower: left to the critic)
+    expert = pred + torch.tensor([[-0.5, 0.0], [-0.5, 0.0], [0.5, 0.0], [0.5, 0.0]])
+    batch = TensorDict({"observation": obs, EXPERT_KEY: expert}, [4])
+    loss = im.actor_loss(TensorDict({}, []), batch)
+    assert loss.item() == pytest.approx(2.0 * (0.25 + 0.25 + 0 + 0) / 4, rel=1e-5)  # mean over the whole batch
+    assert im.last_bc_active == 0.5
+    assert im.expert_preferred(obs, pred, expert).tolist() == [True, True, False, False]
+    with pytest.raises(ValueError, match="algo.imitation.q_filter needs the critic"):
+        Imitation(cfg, [env], actor)
+
+
 def test_evaluate_runs_it_as_a_builtin_planner():
     from usv_torchrl.evaluate import evaluate_suite
 

@@ -14,6 +14,7 @@ This module also holds what the two learners share: the family's schema :class:`
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any, ClassVar
 
 import torch
@@ -341,7 +342,7 @@ class DDPGAlgorithm(OffPolicyActorCritic):
                 # Random warm-up actions bypass the policy, so those frames would carry no label.
                 raise ConfigError("algo.imitation.enabled needs algo.warmup_frames=0 (the demonstrations "
                                   "replace the warm-up); a random warm-up needs algo.imitation.enabled=false")
-            self.imitation = Imitation(config.imitation, self.envs, self.actor)
+            self.imitation = Imitation(config.imitation, self.envs, self.actor, self.critic)
             self.buffer_keys = (*self.buffer_keys, EXPERT_KEY)
 
     def demonstrator(self) -> Demonstrator:
@@ -364,7 +365,7 @@ class DDPGAlgorithm(OffPolicyActorCritic):
             metrics.update(update_step(
                 self.loss, self.actor_opt, self.critic_opt, self.target_updater, sample, self.buffer,
                 self.config.max_grad_norm,
-                actor_loss_fn=lambda td, b: self.imitation.actor_loss(td, b, rl_weight=0.0),
+                actor_loss_fn=partial(self.imitation.actor_loss, rl_weight=0.0),
                 forward=self.loss_forward,
             ))
             metrics["bc_error"] = self.imitation.last_bc
@@ -376,7 +377,7 @@ class DDPGAlgorithm(OffPolicyActorCritic):
         actor_loss_fn = None
         if self.imitation is not None:
             bc_weight = self.imitation.bc_weight(self.updates)
-            actor_loss_fn = lambda td, b: self.imitation.actor_loss(td, b, bc_weight=bc_weight)  # noqa: E731
+            actor_loss_fn = partial(self.imitation.actor_loss, bc_weight=bc_weight)
         elif self.residual_penalty > 0:
             actor_loss_fn = self._residual_actor_loss
         self.last_penalty = None
@@ -387,6 +388,8 @@ class DDPGAlgorithm(OffPolicyActorCritic):
         if self.imitation is not None:
             metrics["bc_error"] = self.imitation.last_bc
             metrics["bc_weight"] = bc_weight
+            if self.config.imitation.q_filter:
+                metrics["bc_active"] = self.imitation.last_bc_active
         metrics.update(self.residual_metrics(sample))
         return metrics
 

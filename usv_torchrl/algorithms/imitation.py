@@ -67,6 +67,9 @@ class ImitationConfig:
     # which the actor learns from the critic alone (null: bc_weight throughout)
     bc_decay_updates: Optional[int] = None
     rl_weight: float = 1.0  # 0: pure behaviour cloning (DAgger)
+    # clone only where the critic rates the demonstrator's action above the actor's,
+    # Q(s, a_expert) > Q(s, pi(s)) (the Q-filter of Nair et al. 2018); false: on every sample
+    q_filter: bool = False
     margin: float = 0.4  # obstacles grown by this for the demonstrator's plans (m)
     lookahead: float = 1.5  # pure-pursuit lookahead (m)
     # path_follower: the planner + tracker (it knows the map); vo_rollout: the VO planner over ground
@@ -151,10 +154,13 @@ class Demonstrator:
 class Imitation:
     """The demonstrator's labels on the collected states, and the imitation-regularised actor loss."""
 
-    def __init__(self, imitation_cfg: ImitationConfig, envs: list[USVEnv], actor,
+    def __init__(self, imitation_cfg: ImitationConfig, envs: list[USVEnv], actor, critic=None,
                  demonstrator: Demonstrator | None = None) -> None:
         self.cfg = imitation_cfg
         self.actor = actor
+        self.critic = critic  # Q(s, a): the Q-filter's judge (the loss's online critic)
+        if imitation_cfg.q_filter and critic is None:
+            raise ValueError("algo.imitation.q_filter needs the critic")
         if float(imitation_cfg.bc_weight) < 0 or float(imitation_cfg.rl_weight) < 0:
             raise ConfigError("algo.imitation.bc_weight and rl_weight must be >= 0")
         decay = imitation_cfg.bc_decay_updates
@@ -177,13 +183,31 @@ class Imitation:
 
     def actor_loss(self, loss_td: TensorDictBase, batch: TensorDictBase,
                    rl_weight: float | None = None, bc_weight: float | None = None) -> torch.Tensor:
-        """``rl_weight * loss_actor / mean|Q| + bc_weight * mean |pi(s) - a_expert|^2``."""
+        """``rl_weight * loss_actor / mean|Q| + bc_weight * mean |pi(s) - a_expert|^2``; with
+        ``q_filter`` the squared error counts only on the samples where ``Q(s, a_expert) > Q(s,
+        pi(s))`` (the mean is still over the whole batch; ``last_bc_active`` is that share)."""
         rl = float(self.cfg.rl_weight) if rl_weight is None else float(rl_weight)
         pred = self.actor(batch.select("observation").clone(False)).get("action")
-        bc = (pred - batch.get(EXPERT_KEY)).pow(2).sum(-1).mean()
+        expert = batch.get(EXPERT_KEY)
+        sq_error = (pred - expert).pow(2).sum(-1)
+        if self.cfg.q_filter:
+            keep = self.expert_preferred(batch.get("observation"), pred.detach(), expert)
+            self.last_bc_active = float(keep.float().mean())
+            sq_error = sq_error * keep
+        bc = sq_error.mean()
         total = (float(self.cfg.bc_weight) if bc_weight is None else float(bc_weight)) * bc
         if rl > 0:
             q_scale = loss_td["pred_value"].detach().abs().mean().clamp_min(1e-3)
             total = total + rl * loss_td["loss_actor"] / q_scale
         self.last_bc = float(bc.detach())
         return total
+
+    @torch.no_grad()
+    def expert_preferred(self, observation: torch.Tensor, action: torch.Tensor,
+                         expert: torch.Tensor) -> torch.Tensor:
+        """Boolean mask over the batch: the critic's ``Q(s, expert) > Q(s, action)``."""
+        both = TensorDict({"observation": torch.cat([observation, observation]),
+                           "action": torch.cat([expert, action])}, batch_size=[2 * observation.shape[0]])
+        q = self.critic(both).get("state_action_value").squeeze(-1)
+        q_expert, q_actor = q.chunk(2)
+        return q_expert > q_actor
