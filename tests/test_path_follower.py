@@ -154,6 +154,14 @@ def test_cloning_weight_falls_linearly_to_zero_over_bc_decay_updates():
     decaying = Imitation(OmegaConf.structured(ImitationConfig(bc_weight=2.0, bc_decay_updates=4)), [env], actor)
     # updates 1..5: 2 * (1 - 0/4), 2 * (1 - 1/4), ... 0, and 0 from then on
     assert [decaying.bc_weight(u) for u in (1, 2, 3, 4, 5, 6, 100)] == [2.0, 1.5, 1.0, 0.5, 0.0, 0.0, 0.0]
+    # bc_final_weight: the same line, from 2 down to the floor 0.4, which it keeps
+    floored = Imitation(OmegaConf.structured(ImitationConfig(bc_weight=2.0, bc_decay_updates=4,
+                                                             bc_final_weight=0.4)), [env], actor)
+    assert [floored.bc_weight(u) for u in (1, 2, 3, 4, 5, 6, 100)] == pytest.approx([2.0, 1.6, 1.2, 0.8, 0.4, 0.4, 0.4])
+    for bad in (-0.1, 2.5):
+        with pytest.raises(ConfigError, match=rf"algo.imitation.bc_final_weight must be in \[0, bc_weight = 2.0\], "
+                                              rf"got {bad}"):
+            Imitation(OmegaConf.structured(ImitationConfig(bc_weight=2.0, bc_final_weight=bad)), [env], actor)
     obs = torch.randn(4, env.observation_dim)
     batch = TensorDict({"observation": obs, EXPERT_KEY: torch.zeros(4, 2)}, [4])
     assert decaying.actor_loss(TensorDict({}, []), batch, rl_weight=0.0, bc_weight=0.0).item() == 0.0

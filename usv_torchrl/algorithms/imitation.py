@@ -66,6 +66,8 @@ class ImitationConfig:
     # the cloning weight falls linearly from bc_weight to 0 over this many gradient updates, after
     # which the actor learns from the critic alone (null: bc_weight throughout)
     bc_decay_updates: Optional[int] = None
+    # the weight bc_decay_updates ends at and keeps (0: the actor is left to the critic alone)
+    bc_final_weight: float = 0.0
     rl_weight: float = 1.0  # 0: pure behaviour cloning (DAgger)
     # clone only where the critic rates the demonstrator's action above the actor's,
     # Q(s, a_expert) > Q(s, pi(s)) (the Q-filter of Nair et al. 2018); false: on every sample
@@ -163,6 +165,10 @@ class Imitation:
             raise ValueError("algo.imitation.q_filter needs the critic")
         if float(imitation_cfg.bc_weight) < 0 or float(imitation_cfg.rl_weight) < 0:
             raise ConfigError("algo.imitation.bc_weight and rl_weight must be >= 0")
+        final = float(imitation_cfg.bc_final_weight)
+        if not 0 <= final <= float(imitation_cfg.bc_weight):
+            raise ConfigError(f"algo.imitation.bc_final_weight must be in [0, bc_weight = "
+                              f"{float(imitation_cfg.bc_weight)!r}], got {imitation_cfg.bc_final_weight!r}")
         decay = imitation_cfg.bc_decay_updates
         if decay is not None and not int(decay) > 0:
             raise ConfigError(f"algo.imitation.bc_decay_updates must be a number of updates > 0 or null, got {decay!r}")
@@ -175,11 +181,13 @@ class Imitation:
 
     def bc_weight(self, updates: int) -> float:
         """The cloning weight at update number ``updates`` (1 for the first): ``bc_weight``, or with
-        ``bc_decay_updates`` D ``bc_weight * max(0, 1 - (updates - 1) / D)``."""
+        ``bc_decay_updates`` D, from ``w0 = bc_weight`` to ``w1 = bc_final_weight``:
+        ``w1 + (w0 - w1) * max(0, 1 - (updates - 1) / D)``."""
         decay = self.cfg.bc_decay_updates
         if decay is None:
             return float(self.cfg.bc_weight)
-        return float(self.cfg.bc_weight) * max(0.0, 1.0 - (int(updates) - 1) / int(decay))
+        start, final = float(self.cfg.bc_weight), float(self.cfg.bc_final_weight)
+        return final + (start - final) * max(0.0, 1.0 - (int(updates) - 1) / int(decay))
 
     def actor_loss(self, loss_td: TensorDictBase, batch: TensorDictBase,
                    rl_weight: float | None = None, bc_weight: float | None = None) -> torch.Tensor:
