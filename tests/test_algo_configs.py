@@ -33,8 +33,9 @@ def test_improved_ddpg_is_the_default_and_the_paper_variant_is_one_override_away
     # frames, 4,000 demonstration transitions first, sigma^2 = 0.25 * 100 / (100 + t)
     assert cfg.frames == 16_000 and cfg.algo.updates_per_frame == 0.5 and cfg.algo.warmup_frames == 0
     assert cfg.algo.imitation.demo_frames == 4000 and cfg.algo.noise.decay_steps == 100.0
-    # the planner's labels and a cloning term that falls to 0 over the first 4000 updates
+    # the planner's labels and a cloning term that falls to 0.01 over the first 4000 updates
     assert cfg.algo.imitation.enabled and cfg.algo.imitation.bc_decay_updates == 4000
+    assert cfg.algo.imitation.bc_final_weight == pytest.approx(0.01)
     assert cfg.algo.imitation.bc_weight == 1.0 and cfg.algo.imitation.rl_weight == 1.0
 
 
@@ -176,4 +177,8 @@ def test_a_config_saved_before_n_step_targets_and_the_layer_norm_critic_keeps_wh
         del saved[key]
     old = DDPGAlgoConfig.from_dict(saved)
     assert (old.n_steps, old.critic_layer_norm) == (1, False)
+    # ... nor a cloning weight that decays (or, once it did, one with a floor)
+    assert (old.imitation.bc_decay_updates, old.imitation.bc_final_weight) == (None, 0.0)
+    saved["imitation"] = {"enabled": True, "bc_decay_updates": 4000}
+    assert DDPGAlgoConfig.from_dict(saved).imitation.bc_final_weight == 0.0
     assert DDPGAlgoConfig.from_dict({**saved, "n_steps": 4}).n_steps == 4  # a saved value wins

@@ -153,8 +153,8 @@ def test_generalist_preset_composes(preset, name):
     assert not paper.algo.residual.enabled  # improved_ddpg unchanged
 
 
-def test_the_default_cloning_weight_falls_to_zero_in_a_run_and_is_logged(tmp_path):
-    # improved DDPG's default (labels, cloning weight 1 -> 0 over bc_decay_updates), with the tiny
+def test_the_default_cloning_weight_falls_to_its_floor_in_a_run_and_is_logged(tmp_path):
+    # improved DDPG's default (labels, cloning weight 1 -> 0.01 over bc_decay_updates), with the tiny
     # run's sizes: 2 collectors x 4 boats x 4 steps = 32 frames a batch, 16 updates a batch
     cfg = load_config(overrides=[*(o for o in TINY if not o.startswith("algo.imitation.enabled")),
                                  "algo.warmup_frames=0", "algo.imitation.bc_decay_updates=20", "logger=csv",
@@ -163,8 +163,9 @@ def test_the_default_cloning_weight_falls_to_zero_in_a_run_and_is_logged(tmp_pat
     train(cfg)
     rows = [line.split(",") for line in
             (tmp_path / "logs" / "scalars" / "train" / "bc_weight.csv").read_text().splitlines()]
-    # one row per batch, the weight of its last update: update 16 -> 1 - 15/20, then 0 from update 21 on
-    assert [float(w) for _, w in rows] == [pytest.approx(0.25), 0.0, 0.0, 0.0]
+    # one row per batch, the weight of its last update: update 16 -> 0.01 + 0.99 * (1 - 15/20), then
+    # the floor 0.01 from update 21 on
+    assert [float(w) for _, w in rows] == pytest.approx([0.2575, 0.01, 0.01, 0.01])
 
 
 def test_imitation_fills_the_buffer_with_labelled_demonstrations_and_learns_from_them(tmp_path):
@@ -192,8 +193,9 @@ def test_imitation_fills_the_buffer_with_labelled_demonstrations_and_learns_from
     batch = next(iter(make_collectors(cfg, [algo.collector_policy(i) for i in range(2)], scenario, envs=envs)[0]))
     assert "expert_action" in batch.keys()
     assert "bc_error" in algo.update(0.0)
-    # algo.imitation.bc_decay_updates: the weight the update used, falling to 0 (the run's first update above)
-    algo.imitation.cfg.bc_decay_updates = 3
+    # algo.imitation.bc_decay_updates: the weight the update used, falling to bc_final_weight (the
+    # run's first update above)
+    algo.imitation.cfg.bc_decay_updates, algo.imitation.cfg.bc_final_weight = 3, 0.0
     assert [algo.update(0.0)["bc_weight"] for _ in range(3)] == [pytest.approx(2 / 3), pytest.approx(1 / 3), 0.0]
 
     bad = load_config(overrides=["algo.imitation.enabled=true", "algo.warmup_frames=64"])
@@ -261,8 +263,9 @@ def test_the_ddpg_family_starts_from_demonstrations_and_td3_takes_them_too():
     default, original, generalist, td3 = (load_config(overrides=o) for o in
                                           ([], ["algo=ddpg"], ["algo=generalist"], ["algo=td3"]))
     assert (default.algo.warmup_frames, default.algo.imitation.demo_frames) == (0, 4000)
-    # labels and a cloning term that falls to 0 over the first 4000 updates (of 8064)
+    # labels and a cloning term that falls to 0.01 over the first 4000 updates (of 8064)
     assert default.algo.imitation.enabled and default.algo.imitation.bc_decay_updates == 4000
+    assert default.algo.imitation.bc_final_weight == pytest.approx(0.01)
     assert (original.algo.warmup_frames, original.algo.imitation.demo_frames) == (2000, 0)  # the paper's baseline
     assert not original.algo.imitation.enabled
     assert generalist.algo.imitation.demo_frames == 0  # the residual actor starts from its controller

@@ -112,18 +112,21 @@ class DDPGAlgoConfig(ActorCriticAlgoConfig):
     # counted in ``frames``) instead of 2000 random frames: with random warm-up the learner often
     # never found the goal on dense maps (RESULTS.md "A learner that drives"). The planner also
     # labels the states the boats visit, and the actor loss adds a cloning term whose weight falls
-    # from 1 to 0 over the first 4000 of the run's 8064 updates: the backward boat no longer lags
-    # the forward one after an early solved point (the worst-window row held on 49 of 50 seeds
-    # against 40 of 50 with the demonstrations alone), and the actor learns from the critic alone
-    # for the second half of the run, so the final policy is DDPG's (kept at full weight, the actor
-    # becomes the planner's copy: the same paths with rl_weight=0; RESULTS.md "A learner that drives").
+    # from 1 to 0.01 over the first 4000 of the run's 8064 updates: the backward boat no longer lags
+    # the forward one after an early solved point (the worst-window row held on 50 of 50 seeds
+    # against 40 of 50 with the demonstrations alone), and for the second half of the run the critic
+    # drives the actor, so the final policy is DDPG's (kept at full weight, or at a floor of 0.1, the
+    # actor becomes the planner's copy: the same paths with rl_weight=0). The floor of 0.01 keeps it
+    # from losing its way after the handover (with 0: a greedy hit on 1 seed in 50; RESULTS.md "A
+    # learner that drives").
     warmup_frames: int = 0
     imitation: ImitationConfig = field(
-        default_factory=lambda: ImitationConfig(enabled=True, demo_frames=4000, bc_decay_updates=4000))
+        default_factory=lambda: ImitationConfig(enabled=True, demo_frames=4000, bc_decay_updates=4000,
+                                                bc_final_weight=0.01))
 
     ADDED_LATER: ClassVar[dict[str, Any]] = {"n_steps": 1, "critic_layer_norm": False, "eval_actor": "online",
                                              "noise": {"arrived_scale": 1.0},
-                                             "imitation": {"bc_decay_updates": None}}
+                                             "imitation": {"bc_decay_updates": None, "bc_final_weight": 0.0}}
     td3: TD3Config = field(default_factory=TD3Config)
     residual: ResidualConfig = field(default_factory=ResidualConfig)
     # Cost of one gradient update (issue 12, BENCHMARKS.md); the defaults give bitwise TorchRL's own results.
