@@ -18,6 +18,10 @@ success after that point, in either direction (a direction with fewer than 100 e
 it has no window and counts as missed); last-100 training success >= 0.90 in each direction
 (mean over seeds); <= 120 s of wall-clock per seed (median; 1 torch thread, the machine's other
 jobs included: read it beside ``--jobs``).
+
+Below the targets, one diagnostic row (no target): how far the actor is from the planner at the end,
+the mean of the last 10 logged ``train/bc_error`` values (squared action distance to the planner's
+label on replayed states, summed over the 2 action components; only runs with the planner's labels).
 """
 
 from __future__ import annotations
@@ -37,7 +41,10 @@ sys.path.insert(0, str(ROOT))
 
 from usv_torchrl.evaluation.convergence import convergence_report  # noqa: E402
 from usv_torchrl.report import bootstrap_ci, build_report  # noqa: E402
+from usv_torchrl.training.progress import SCALAR_LOG_DIR  # noqa: E402
 from usv_torchrl.training.run_log import EPISODES_FILE, EVALS_FILE, read_rows  # noqa: E402
+
+END_WINDOW = 10  # logged values averaged for the actor's final distance to the planner
 
 
 def run_seed(seed: int, overrides: list[str], out: Path) -> Path:
@@ -126,6 +133,15 @@ def targets(evals: list[dict]) -> list[tuple[str, list, str, bool]]:
     ]
 
 
+def final_action_error(run_dir: Path) -> float | None:
+    """The mean of the last ``END_WINDOW`` logged ``train/bc_error`` values of a run (None without labels)."""
+    path = run_dir / SCALAR_LOG_DIR / "train" / "bc_error.csv"
+    if not path.is_file():
+        return None
+    values = [float(line.split(",")[1]) for line in path.read_text().splitlines() if line.strip()]
+    return statistics.mean(values[-END_WINDOW:]) if values else None
+
+
 def _cell(v) -> str:
     if v is None:
         return "-"
@@ -151,9 +167,10 @@ def main() -> int:
         print(f"command: {' '.join(sys.argv)}\nruns: {out}", flush=True)
         with ThreadPoolExecutor(args.jobs) as pool:
             run_dirs = list(pool.map(lambda s: run_seed(s, args.overrides, out), args.seeds))
-    evals, seeds = [], []
+    evals, seeds, action_errors = [], [], []
     for d in run_dirs:
         if (d / "eval.json").is_file():
+            action_errors.append(final_action_error(d))
             evals.append(json.loads((d / "eval.json").read_text()))
             # from the run's logs, so that runs made before a convergence metric existed get it too
             evals[-1]["convergence"] = convergence_report(read_rows(d / EPISODES_FILE), read_rows(d / EVALS_FILE))
@@ -167,6 +184,9 @@ def main() -> int:
     print("|---" * (len(seeds) + 3) + "|")
     for name, values, summary, met in targets(evals):
         print(f"| {name} | " + " | ".join(_cell(v) for v in values) + f" | {summary} | {'met' if met else 'missed'} |")
+    if any(v is not None for v in action_errors):
+        print(f"| diagnostic: actor's squared action error to the planner, last {END_WINDOW} logged | "
+              + " | ".join(_cell(v) for v in action_errors) + f" | {_summary(action_errors, 'median')} | |")
     return 0
 
 

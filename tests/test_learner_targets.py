@@ -41,3 +41,12 @@ def test_a_backward_boat_without_a_window_after_the_solved_point_is_a_miss():
 def test_one_collector_has_only_the_forward_window():
     values, _, met = _row([_eval(0.9, None, last_b=None), _eval(0.8, None, last_b=None)])
     assert values == [0.9, 0.8] and met
+
+
+def test_the_final_action_error_is_the_mean_of_the_last_ten_logged_values(tmp_path):
+    log = tmp_path / "logs" / "scalars" / "train"
+    log.mkdir(parents=True)
+    # 12 logged values 1..12 (step, value): the last 10 are 3..12, mean 7.5
+    (log / "bc_error.csv").write_text("".join(f"{256 * i},{float(i)}\n" for i in range(1, 13)))
+    assert learner_targets.final_action_error(tmp_path) == 7.5
+    assert learner_targets.final_action_error(tmp_path / "no_labels") is None

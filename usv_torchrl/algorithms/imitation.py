@@ -13,13 +13,14 @@ knows the whole training map. It is used three ways:
    demonstrator's action under ``"expert_action"`` (DAgger: the learner's own states, the expert's answers);
 3. the actor loss: ``rl_weight * (-Q(s, pi(s)) / mean|Q|) + bc_weight * |pi(s) - a_expert|^2``
    (the normalised form of TD3+BC, Fujimoto & Gu 2021), on every sampled batch; with
-   ``bc_decay_updates`` the cloning weight falls linearly to 0 over that many updates, after which
-   the actor learns from the critic alone (the demonstrator as a teacher early in the run, as in
-   Nair et al. 2018, not as the final policy).
+   ``bc_decay_updates`` the cloning weight falls linearly to ``bc_final_weight`` over that many
+   updates, after which the critic drives the actor (the demonstrator as a teacher early in the
+   run, as in Nair et al. 2018, not as the final policy).
 
-Improved DDPG's default uses all three, the cloning weight falling to 0 over the first 4000 of its
-8064 updates (``DDPGAlgoConfig``). The critic learns from the rewards as in plain DDPG. At test time
-the actor runs alone, on its observation only: nothing of the demonstrator or of the map is left.
+Improved DDPG's default uses all three, the cloning weight falling from 1 to a floor of 0.01 over
+the first 4000 of its 8064 updates (``DDPGAlgoConfig``). The critic learns from the rewards as in
+plain DDPG. At test time the actor runs alone, on its observation only: nothing of the
+demonstrator or of the map is left.
 """
 
 from __future__ import annotations
@@ -51,9 +52,9 @@ class ImitationConfig:
     alone). ``enabled`` adds the rest (DDPG only; on in improved DDPG's default): it labels every
     state the boats visit with its action (DAgger-style labels), and the actor loss adds a
     behaviour-cloning term (TD3+BC-style: ``rl_weight * (-Q / mean|Q|) + bc_weight * |pi(s) -
-    a_expert|^2``), whose weight ``bc_decay_updates`` lets fall to 0 (the default: over 4000
-    updates). Training maps only: the actor itself sees nothing but its observation, so it plans
-    alone on maps it never saw.
+    a_expert|^2``), whose weight ``bc_decay_updates`` lets fall to ``bc_final_weight`` (the
+    default: to 0.01 over 4000 updates). Training maps only: the actor itself sees nothing but its
+    observation, so it plans alone on maps it never saw.
     """
 
     enabled: bool = False
@@ -63,8 +64,8 @@ class ImitationConfig:
     demo_noise: float = 0.3  # std of the Gaussian noise on the executed demo actions (labels stay clean)
     pretrain_updates: int = 0  # updates on the demonstrations (BC + critic TD) before training
     bc_weight: float = 1.0
-    # the cloning weight falls linearly from bc_weight to 0 over this many gradient updates, after
-    # which the actor learns from the critic alone (null: bc_weight throughout)
+    # the cloning weight falls linearly from bc_weight to bc_final_weight over this many gradient
+    # updates, and keeps that (null: bc_weight throughout)
     bc_decay_updates: Optional[int] = None
     # the weight bc_decay_updates ends at and keeps (0: the actor is left to the critic alone)
     bc_final_weight: float = 0.0
